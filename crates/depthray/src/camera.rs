@@ -1,0 +1,371 @@
+//! Cameras in the OpenCV convention: x right, y down, z forward; pixel (u, v) has its centre at
+//! (u + 0.5, v + 0.5) in continuous image coordinates; row 0 is the top row.
+//!
+//! A camera is intrinsics `K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` (pixels), a projection
+//! (perspective or orthographic), an image size and a rigid `world_from_camera` pose. For an
+//! orthographic camera `fx`, `fy` are pixels per world unit and the image plane is the camera's
+//! z = 0 plane, so a pixel's ray starts there and runs along +z.
+//!
+//! Back-projection of pixel (u, v) with depth `z` (the default depth kind):
+//! `x_c = (u + 0.5 - cx) / fx * s`, `y_c = (v + 0.5 - cy) / fy * s`, `p_c = (x_c, y_c, z)` with
+//! `s = z` (perspective) or `s = 1` (orthographic), then `p_world = world_from_camera * p_c`.
+
+use crate::error::{Error, Result};
+use crate::geom::{DVec3, Vec3};
+use crate::mesh::BoundingSphere;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Projection {
+    Perspective,
+    Orthographic,
+}
+
+impl Projection {
+    pub fn name(self) -> &'static str {
+        match self {
+            Projection::Perspective => "perspective",
+            Projection::Orthographic => "orthographic",
+        }
+    }
+    pub fn parse(s: &str) -> Result<Projection> {
+        match s {
+            "perspective" | "pinhole" => Ok(Projection::Perspective),
+            "orthographic" | "ortho" => Ok(Projection::Orthographic),
+            _ => Err(Error::arg(format!(
+                "unknown projection {s:?} (expected perspective or orthographic)"
+            ))),
+        }
+    }
+}
+
+/// Pinhole intrinsics in pixels (perspective) or pixels per world unit (orthographic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// `K` as a row-major 3x3 matrix.
+    pub fn matrix(&self) -> [[f64; 3]; 3] {
+        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+    }
+}
+
+/// A rigid pose: rotation (columns are the camera's x, y, z axes in world coordinates) and the
+/// camera centre in world coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub x_axis: DVec3,
+    pub y_axis: DVec3,
+    pub z_axis: DVec3,
+    pub center: DVec3,
+}
+
+impl Pose {
+    /// OpenCV look-at: z towards `target`, x = z × up (right), y = z × x (down).
+    pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> Result<Pose> {
+        let z = (target - eye).normalized();
+        if z == DVec3::default() {
+            return Err(Error::arg("look-at: eye and target coincide"));
+        }
+        let x = z.cross(up);
+        if x.length() < 1e-9 * up.length().max(1e-300) || up.length() == 0.0 {
+            return Err(Error::arg(format!(
+                "look-at: up vector {:?} is parallel to the viewing direction {:?}",
+                up.to_array(),
+                z.to_array()
+            )));
+        }
+        let x = x.normalized();
+        let y = z.cross(x);
+        Ok(Pose { x_axis: x, y_axis: y, z_axis: z, center: eye })
+    }
+
+    /// From a row-major 4x4 world-from-camera matrix in the OpenCV frame. The rotation must be
+    /// orthonormal and right-handed within 1e-5.
+    pub fn from_matrix(m: [[f64; 4]; 4]) -> Result<Pose> {
+        let col = |j: usize| DVec3::new(m[0][j], m[1][j], m[2][j]);
+        let pose = Pose { x_axis: col(0), y_axis: col(1), z_axis: col(2), center: col(3) };
+        let all_finite = m.iter().flatten().all(|v| v.is_finite());
+        let ortho = [
+            pose.x_axis.dot(pose.x_axis) - 1.0,
+            pose.y_axis.dot(pose.y_axis) - 1.0,
+            pose.z_axis.dot(pose.z_axis) - 1.0,
+            pose.x_axis.dot(pose.y_axis),
+            pose.y_axis.dot(pose.z_axis),
+            pose.x_axis.dot(pose.z_axis),
+        ]
+        .iter()
+        .all(|e| e.abs() < 1e-5);
+        let right_handed = (pose.x_axis.cross(pose.y_axis) - pose.z_axis).length() < 1e-5;
+        let bottom = m[3] == [0.0, 0.0, 0.0, 1.0];
+        if !(all_finite && ortho && right_handed && bottom) {
+            return Err(Error::arg(
+                "world_from_camera must be a rigid transform: orthonormal right-handed rotation, \
+                 finite translation, last row [0, 0, 0, 1]",
+            ));
+        }
+        Ok(pose)
+    }
+
+    /// From an OpenGL / Blender camera pose (x right, y up, z backward).
+    pub fn from_opengl_matrix(m: [[f64; 4]; 4]) -> Result<Pose> {
+        let mut cv = m;
+        for row in cv.iter_mut().take(3) {
+            row[1] = -row[1];
+            row[2] = -row[2];
+        }
+        Pose::from_matrix(cv)
+    }
+
+    /// Row-major 4x4 world-from-camera matrix.
+    pub fn matrix(&self) -> [[f64; 4]; 4] {
+        let (x, y, z, c) = (self.x_axis, self.y_axis, self.z_axis, self.center);
+        [
+            [x.x, y.x, z.x, c.x],
+            [x.y, y.y, z.y, c.y],
+            [x.z, y.z, z.z, c.z],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    }
+
+    /// A world point in camera coordinates.
+    #[inline]
+    pub fn camera_from_world(&self, p: DVec3) -> DVec3 {
+        let d = p - self.center;
+        DVec3::new(d.dot(self.x_axis), d.dot(self.y_axis), d.dot(self.z_axis))
+    }
+
+    /// A camera-frame point in world coordinates.
+    #[inline]
+    pub fn world_from_camera(&self, p: DVec3) -> DVec3 {
+        self.center + self.x_axis * p.x + self.y_axis * p.y + self.z_axis * p.z
+    }
+}
+
+/// A camera: size, projection, intrinsics and pose. See the module docs for the conventions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub width: u32,
+    pub height: u32,
+    pub projection: Projection,
+    pub intrinsics: Intrinsics,
+    pub pose: Pose,
+}
+
+/// A primary ray in world coordinates. `dir` is not normalised: its camera-frame z component is
+/// 1, so the ray parameter `t` at a hit *is* the hit's z depth; `dir_cam_length` (the length of
+/// `dir`) turns it into the distance along the ray for perspective cameras.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+}
+
+/// Largest image side accepted (keeps `width * height` far from overflow).
+pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
+
+impl Camera {
+    /// Checks the size and intrinsics. Every constructor goes through here.
+    pub fn new(
+        width: u32,
+        height: u32,
+        projection: Projection,
+        intrinsics: Intrinsics,
+        pose: Pose,
+    ) -> Result<Camera> {
+        if width == 0 || height == 0 || width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE {
+            return Err(Error::arg(format!(
+                "image size {width}x{height} is out of range (1..={MAX_IMAGE_SIDE} per side)"
+            )));
+        }
+        let k = intrinsics;
+        if !(k.fx > 0.0 && k.fy > 0.0 && k.fx.is_finite() && k.fy.is_finite())
+            || !(k.cx.is_finite() && k.cy.is_finite())
+        {
+            return Err(Error::arg(format!(
+                "intrinsics must have finite fx > 0, fy > 0, cx, cy (got {k:?})"
+            )));
+        }
+        Ok(Camera { width, height, projection, intrinsics, pose })
+    }
+
+    /// Pinhole camera from a vertical field of view (degrees), square pixels, centred principal
+    /// point.
+    pub fn perspective_fov(width: u32, height: u32, fov_y_degrees: f64, pose: Pose) -> Result<Camera> {
+        if !(fov_y_degrees > 0.0 && fov_y_degrees < 180.0) {
+            return Err(Error::arg(format!(
+                "vertical field of view must be in (0, 180) degrees, got {fov_y_degrees}"
+            )));
+        }
+        let fy = 0.5 * height as f64 / (0.5 * fov_y_degrees.to_radians()).tan();
+        let k = Intrinsics { fx: fy, fy, cx: 0.5 * width as f64, cy: 0.5 * height as f64 };
+        Camera::new(width, height, Projection::Perspective, k, pose)
+    }
+
+    /// Orthographic camera showing the camera-frame rectangle `x in [left, right]`,
+    /// `y in [top, bottom]` (y down, so `top < bottom`).
+    pub fn orthographic(
+        width: u32,
+        height: u32,
+        left: f64,
+        right: f64,
+        top: f64,
+        bottom: f64,
+        pose: Pose,
+    ) -> Result<Camera> {
+        if !(right > left && bottom > top) {
+            return Err(Error::arg(format!(
+                "orthographic view rectangle needs left < right and top < bottom (y down), got \
+                 left={left} right={right} top={top} bottom={bottom}"
+            )));
+        }
+        let fx = width as f64 / (right - left);
+        let fy = height as f64 / (bottom - top);
+        let k = Intrinsics { fx, fy, cx: -left * fx, cy: -top * fy };
+        Camera::new(width, height, Projection::Orthographic, k, pose)
+    }
+
+    /// A camera looking along `view_dir` whose image the bounding sphere just fills (it touches
+    /// the nearer pair of image borders). Perspective uses `fov_y_degrees`; orthographic ignores it.
+    pub fn fit(
+        sphere: BoundingSphere,
+        view_dir: DVec3,
+        up: DVec3,
+        width: u32,
+        height: u32,
+        projection: Projection,
+        fov_y_degrees: f64,
+    ) -> Result<Camera> {
+        let r = if sphere.radius > 0.0 { sphere.radius } else { 1.0 };
+        let dir = view_dir.normalized();
+        match projection {
+            Projection::Perspective => {
+                // Half-angle of the narrower side: the sphere is tangent to those borders.
+                let half_y = 0.5 * fov_y_degrees.to_radians();
+                let half_x = (half_y.tan() * width as f64 / height as f64).atan();
+                let half = half_x.min(half_y);
+                let dist = r / half.sin();
+                let pose = Pose::look_at(sphere.center - dir * dist, sphere.center, up)?;
+                Camera::perspective_fov(width, height, fov_y_degrees, pose)
+            }
+            Projection::Orthographic => {
+                let pose = Pose::look_at(sphere.center - dir * (2.0 * r), sphere.center, up)?;
+                let s = width.min(height) as f64 / (2.0 * r); // pixels per unit
+                let (hw, hh) = (0.5 * width as f64 / s, 0.5 * height as f64 / s);
+                Camera::orthographic(width, height, -hw, hw, -hh, hh, pose)
+            }
+        }
+    }
+
+    pub fn num_pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The camera-frame direction (perspective) or offset (orthographic) of pixel (u, v)'s centre:
+    /// `((u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy)`.
+    #[inline]
+    pub fn pixel_to_camera_xy(&self, u: u32, v: u32) -> (f64, f64) {
+        let k = &self.intrinsics;
+        ((u as f64 + 0.5 - k.cx) / k.fx, (v as f64 + 0.5 - k.cy) / k.fy)
+    }
+
+    /// The primary ray through the centre of pixel (u, v). Every method gets its rays here, so
+    /// their images can be compared bit for bit.
+    #[inline]
+    pub fn ray(&self, u: u32, v: u32) -> Ray {
+        let (xc, yc) = self.pixel_to_camera_xy(u, v);
+        let p = &self.pose;
+        match self.projection {
+            Projection::Perspective => Ray {
+                origin: p.center.as_f32(),
+                dir: (p.x_axis * xc + p.y_axis * yc + p.z_axis).as_f32(),
+            },
+            Projection::Orthographic => Ray {
+                origin: (p.center + p.x_axis * xc + p.y_axis * yc).as_f32(),
+                dir: p.z_axis.as_f32(),
+            },
+        }
+    }
+
+    /// Factor turning a hit's ray parameter (= z depth) into the distance along the ray.
+    #[inline]
+    pub fn distance_per_z(&self, u: u32, v: u32) -> f64 {
+        match self.projection {
+            Projection::Perspective => {
+                let (xc, yc) = self.pixel_to_camera_xy(u, v);
+                (xc * xc + yc * yc + 1.0).sqrt()
+            }
+            Projection::Orthographic => 1.0,
+        }
+    }
+
+    /// Continuous image coordinates of a world point and its camera-frame z (the depth). For a
+    /// perspective camera the image coordinates are meaningless when `z <= 0`.
+    #[inline]
+    pub fn project(&self, p: DVec3) -> (f64, f64, f64) {
+        let c = self.pose.camera_from_world(p);
+        let k = &self.intrinsics;
+        match self.projection {
+            Projection::Perspective => (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy, c.z),
+            Projection::Orthographic => (k.fx * c.x + k.cx, k.fy * c.y + k.cy, c.z),
+        }
+    }
+
+    /// Back-projects pixel (u, v) at z depth `z` to a world point.
+    pub fn unproject(&self, u: u32, v: u32, z: f64) -> DVec3 {
+        let (xc, yc) = self.pixel_to_camera_xy(u, v);
+        let s = match self.projection {
+            Projection::Perspective => z,
+            Projection::Orthographic => 1.0,
+        };
+        self.pose.world_from_camera(DVec3::new(xc * s, yc * s, z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn look_at_down_minus_z_is_opencv() {
+        let p = Pose::look_at(DVec3::new(0.0, 0.0, 5.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
+            .unwrap();
+        assert_eq!(p.x_axis, DVec3::new(1.0, 0.0, 0.0));
+        assert_eq!(p.y_axis, DVec3::new(0.0, -1.0, 0.0));
+        assert_eq!(p.z_axis, DVec3::new(0.0, 0.0, -1.0));
+        assert!(Pose::look_at(DVec3::new(0.0, 5.0, 0.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
+            .is_err());
+        let back = Pose::from_matrix(p.matrix()).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn project_unproject_round_trip() {
+        let pose = Pose::look_at(DVec3::new(1.0, 2.0, 3.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
+            .unwrap();
+        for cam in [
+            Camera::perspective_fov(64, 48, 40.0, pose).unwrap(),
+            Camera::orthographic(64, 48, -1.0, 1.0, -0.75, 0.75, pose).unwrap(),
+        ] {
+            let w = cam.unproject(10, 20, 2.5);
+            let (u, v, z) = cam.project(w);
+            assert!((u - 10.5).abs() < 1e-9 && (v - 20.5).abs() < 1e-9 && (z - 2.5).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn rejects_bad_cameras() {
+        let pose = Pose::look_at(DVec3::new(0.0, 0.0, 1.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
+            .unwrap();
+        assert!(Camera::perspective_fov(0, 10, 40.0, pose).is_err());
+        assert!(Camera::perspective_fov(10, 10, 180.0, pose).is_err());
+        assert!(Camera::orthographic(10, 10, 1.0, -1.0, -1.0, 1.0, pose).is_err());
+        let mut m = pose.matrix();
+        m[0][0] = 2.0;
+        assert!(Pose::from_matrix(m).is_err());
+    }
+}

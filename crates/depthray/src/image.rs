@@ -1,0 +1,68 @@
+//! The result of a render: a depth image with its triangle ids.
+
+use crate::error::{Error, Result};
+
+/// What a depth value measures. Both are in world units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum DepthKind {
+    /// Distance along the camera's optical axis (camera-frame z). The default.
+    #[default]
+    Z,
+    /// Euclidean distance from the ray's origin to the hit (for orthographic cameras the origin
+    /// lies on the image plane, so this equals `Z`).
+    Distance,
+}
+
+impl DepthKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            DepthKind::Z => "z",
+            DepthKind::Distance => "distance",
+        }
+    }
+    pub fn parse(s: &str) -> Result<DepthKind> {
+        match s {
+            "z" => Ok(DepthKind::Z),
+            "distance" => Ok(DepthKind::Distance),
+            _ => Err(Error::arg(format!("unknown depth kind {s:?} (expected z or distance)"))),
+        }
+    }
+}
+
+/// A `height x width` depth image, row 0 at the top, row-major.
+///
+/// `depth[i]` is `f32::INFINITY` where the pixel's ray misses; `triangle_id[i]` is the index of
+/// the triangle seen at the pixel, `-1` for a miss.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DepthImage {
+    pub width: u32,
+    pub height: u32,
+    pub kind: DepthKind,
+    pub depth: Vec<f32>,
+    pub triangle_id: Vec<i32>,
+}
+
+impl DepthImage {
+    /// An image where every pixel misses.
+    pub fn empty(width: u32, height: u32, kind: DepthKind) -> DepthImage {
+        let n = width as usize * height as usize;
+        DepthImage { width, height, kind, depth: vec![f32::INFINITY; n], triangle_id: vec![-1; n] }
+    }
+
+    /// Number of pixels whose ray hits the mesh.
+    pub fn hit_count(&self) -> usize {
+        self.triangle_id.iter().filter(|&&id| id >= 0).count()
+    }
+
+    /// Smallest and largest finite depth, `None` when nothing was hit.
+    pub fn depth_range(&self) -> Option<(f32, f32)> {
+        let mut r: Option<(f32, f32)> = None;
+        for &d in self.depth.iter().filter(|d| d.is_finite()) {
+            r = Some(match r {
+                None => (d, d),
+                Some((lo, hi)) => (lo.min(d), hi.max(d)),
+            });
+        }
+        r
+    }
+}

@@ -1,0 +1,1 @@
+//! The one shared watertight ray–triangle test (being written).

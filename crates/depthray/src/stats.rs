@@ -1,0 +1,59 @@
+//! Render statistics: the columns of the paper's Tables 1 and 2, and more.
+
+use std::ops::AddAssign;
+
+/// Counters and times of one render (or a sum of renders).
+///
+/// Counters are gathered only when asked for ([`crate::RenderOptions::stats`]); the methods
+/// compile a counter-free variant of their inner loops for the default case, so they cost nothing
+/// when off. Times are always measured (a few clock reads per render).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Primary rays traced (pixels the method looked at with a ray).
+    pub rays: u64,
+    /// Pixels whose ray hit the mesh.
+    pub hit_pixels: u64,
+    /// Calls of the shared ray–triangle test.
+    pub ray_triangle_tests: u64,
+    /// Cheap 2D bounding-box rejections tried before a ray–triangle test (`enhanced`).
+    pub bbox_tests: u64,
+    /// Acceleration-structure nodes visited (`bvh`).
+    pub nodes_visited: u64,
+    /// Pixels written by a rasterizer (`zbuffer-naive`).
+    pub fragments: u64,
+    /// Seconds spent preparing for this view: projecting triangles, sorting, building.
+    pub prepare_s: f64,
+    /// Seconds spent searching (the `enhanced` binary searches).
+    pub search_s: f64,
+    /// Seconds spent tracing rays or rasterizing.
+    pub trace_s: f64,
+}
+
+impl Stats {
+    /// The paper's "successful hit rate": hit pixels / ray–triangle tests (0 when no test ran).
+    pub fn hit_rate(&self) -> f64 {
+        if self.ray_triangle_tests == 0 {
+            0.0
+        } else {
+            self.hit_pixels as f64 / self.ray_triangle_tests as f64
+        }
+    }
+
+    pub fn total_s(&self) -> f64 {
+        self.prepare_s + self.search_s + self.trace_s
+    }
+}
+
+impl AddAssign for Stats {
+    fn add_assign(&mut self, o: Stats) {
+        self.rays += o.rays;
+        self.hit_pixels += o.hit_pixels;
+        self.ray_triangle_tests += o.ray_triangle_tests;
+        self.bbox_tests += o.bbox_tests;
+        self.nodes_visited += o.nodes_visited;
+        self.fragments += o.fragments;
+        self.prepare_s += o.prepare_s;
+        self.search_s += o.search_s;
+        self.trace_s += o.trace_s;
+    }
+}

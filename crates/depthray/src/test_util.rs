@@ -1,0 +1,1 @@
+//! Scene generators shared by tests, examples and benchmarks (being written).
