@@ -50,7 +50,11 @@ pub struct Intrinsics {
 impl Intrinsics {
     /// `K` as a row-major 3x3 matrix.
     pub fn matrix(&self) -> [[f64; 3]; 3] {
-        [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+        [
+            [self.fx, 0.0, self.cx],
+            [0.0, self.fy, self.cy],
+            [0.0, 0.0, 1.0],
+        ]
     }
 }
 
@@ -81,14 +85,24 @@ impl Pose {
         }
         let x = x.normalized();
         let y = z.cross(x);
-        Ok(Pose { x_axis: x, y_axis: y, z_axis: z, center: eye })
+        Ok(Pose {
+            x_axis: x,
+            y_axis: y,
+            z_axis: z,
+            center: eye,
+        })
     }
 
     /// From a row-major 4x4 world-from-camera matrix in the OpenCV frame. The rotation must be
     /// orthonormal and right-handed within 1e-5.
     pub fn from_matrix(m: [[f64; 4]; 4]) -> Result<Pose> {
         let col = |j: usize| DVec3::new(m[0][j], m[1][j], m[2][j]);
-        let pose = Pose { x_axis: col(0), y_axis: col(1), z_axis: col(2), center: col(3) };
+        let pose = Pose {
+            x_axis: col(0),
+            y_axis: col(1),
+            z_axis: col(2),
+            center: col(3),
+        };
         let all_finite = m.iter().flatten().all(|v| v.is_finite());
         let ortho = [
             pose.x_axis.dot(pose.x_axis) - 1.0,
@@ -183,26 +197,42 @@ impl Camera {
             )));
         }
         let k = intrinsics;
-        if !(k.fx > 0.0 && k.fy > 0.0 && k.fx.is_finite() && k.fy.is_finite())
-            || !(k.cx.is_finite() && k.cy.is_finite())
-        {
+        let positive = k.fx > 0.0 && k.fy > 0.0;
+        let finite = [k.fx, k.fy, k.cx, k.cy].iter().all(|v| v.is_finite());
+        if !(positive && finite) {
             return Err(Error::arg(format!(
                 "intrinsics must have finite fx > 0, fy > 0, cx, cy (got {k:?})"
             )));
         }
-        Ok(Camera { width, height, projection, intrinsics, pose })
+        Ok(Camera {
+            width,
+            height,
+            projection,
+            intrinsics,
+            pose,
+        })
     }
 
     /// Pinhole camera from a vertical field of view (degrees), square pixels, centred principal
     /// point.
-    pub fn perspective_fov(width: u32, height: u32, fov_y_degrees: f64, pose: Pose) -> Result<Camera> {
+    pub fn perspective_fov(
+        width: u32,
+        height: u32,
+        fov_y_degrees: f64,
+        pose: Pose,
+    ) -> Result<Camera> {
         if !(fov_y_degrees > 0.0 && fov_y_degrees < 180.0) {
             return Err(Error::arg(format!(
                 "vertical field of view must be in (0, 180) degrees, got {fov_y_degrees}"
             )));
         }
         let fy = 0.5 * height as f64 / (0.5 * fov_y_degrees.to_radians()).tan();
-        let k = Intrinsics { fx: fy, fy, cx: 0.5 * width as f64, cy: 0.5 * height as f64 };
+        let k = Intrinsics {
+            fx: fy,
+            fy,
+            cx: 0.5 * width as f64,
+            cy: 0.5 * height as f64,
+        };
         Camera::new(width, height, Projection::Perspective, k, pose)
     }
 
@@ -225,7 +255,12 @@ impl Camera {
         }
         let fx = width as f64 / (right - left);
         let fy = height as f64 / (bottom - top);
-        let k = Intrinsics { fx, fy, cx: -left * fx, cy: -top * fy };
+        let k = Intrinsics {
+            fx,
+            fy,
+            cx: -left * fx,
+            cy: -top * fy,
+        };
         Camera::new(width, height, Projection::Orthographic, k, pose)
     }
 
@@ -240,7 +275,11 @@ impl Camera {
         projection: Projection,
         fov_y_degrees: f64,
     ) -> Result<Camera> {
-        let r = if sphere.radius > 0.0 { sphere.radius } else { 1.0 };
+        let r = if sphere.radius > 0.0 {
+            sphere.radius
+        } else {
+            1.0
+        };
         let dir = view_dir.normalized();
         match projection {
             Projection::Perspective => {
@@ -270,7 +309,10 @@ impl Camera {
     #[inline]
     pub fn pixel_to_camera_xy(&self, u: u32, v: u32) -> (f64, f64) {
         let k = &self.intrinsics;
-        ((u as f64 + 0.5 - k.cx) / k.fx, (v as f64 + 0.5 - k.cy) / k.fy)
+        (
+            (u as f64 + 0.5 - k.cx) / k.fx,
+            (v as f64 + 0.5 - k.cy) / k.fy,
+        )
     }
 
     /// The primary ray through the centre of pixel (u, v). Every method gets its rays here, so
@@ -332,21 +374,33 @@ mod tests {
 
     #[test]
     fn look_at_down_minus_z_is_opencv() {
-        let p = Pose::look_at(DVec3::new(0.0, 0.0, 5.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
-            .unwrap();
+        let p = Pose::look_at(
+            DVec3::new(0.0, 0.0, 5.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0),
+        )
+        .unwrap();
         assert_eq!(p.x_axis, DVec3::new(1.0, 0.0, 0.0));
         assert_eq!(p.y_axis, DVec3::new(0.0, -1.0, 0.0));
         assert_eq!(p.z_axis, DVec3::new(0.0, 0.0, -1.0));
-        assert!(Pose::look_at(DVec3::new(0.0, 5.0, 0.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
-            .is_err());
+        assert!(Pose::look_at(
+            DVec3::new(0.0, 5.0, 0.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0)
+        )
+        .is_err());
         let back = Pose::from_matrix(p.matrix()).unwrap();
         assert_eq!(back, p);
     }
 
     #[test]
     fn project_unproject_round_trip() {
-        let pose = Pose::look_at(DVec3::new(1.0, 2.0, 3.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
-            .unwrap();
+        let pose = Pose::look_at(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0),
+        )
+        .unwrap();
         for cam in [
             Camera::perspective_fov(64, 48, 40.0, pose).unwrap(),
             Camera::orthographic(64, 48, -1.0, 1.0, -0.75, 0.75, pose).unwrap(),
@@ -359,8 +413,12 @@ mod tests {
 
     #[test]
     fn rejects_bad_cameras() {
-        let pose = Pose::look_at(DVec3::new(0.0, 0.0, 1.0), DVec3::default(), DVec3::new(0.0, 1.0, 0.0))
-            .unwrap();
+        let pose = Pose::look_at(
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0),
+        )
+        .unwrap();
         assert!(Camera::perspective_fov(0, 10, 40.0, pose).is_err());
         assert!(Camera::perspective_fov(10, 10, 180.0, pose).is_err());
         assert!(Camera::orthographic(10, 10, 1.0, -1.0, -1.0, 1.0, pose).is_err());

@@ -8,9 +8,16 @@ use std::path::{Path, PathBuf};
 #[derive(Debug)]
 pub enum Error {
     /// The file could not be opened or read.
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// The file was read but its content is not a valid mesh of its format.
-    Parse { path: PathBuf, line: Option<usize>, message: String },
+    Parse {
+        path: PathBuf,
+        line: Option<usize>,
+        message: String,
+    },
     /// A mesh given in memory (not from a file) is invalid.
     InvalidMesh(String),
     /// A bad argument: unknown method, bad camera, bad view preset, ...
@@ -21,13 +28,23 @@ pub enum Error {
 
 impl Error {
     pub fn parse(path: &Path, line: Option<usize>, message: impl Into<String>) -> Self {
-        Error::Parse { path: path.to_path_buf(), line, message: message.into() }
+        Error::Parse {
+            path: path.to_path_buf(),
+            line,
+            message: message.into(),
+        }
     }
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.to_path_buf(), source }
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
     pub fn output(path: &Path, message: impl fmt::Display) -> Self {
-        Error::Output { path: path.to_path_buf(), message: message.to_string() }
+        Error::Output {
+            path: path.to_path_buf(),
+            message: message.to_string(),
+        }
     }
     pub fn arg(message: impl Into<String>) -> Self {
         Error::InvalidArgument(message.into())
@@ -38,10 +55,18 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::Io { path, source } => write!(f, "{}: {}", path.display(), source),
-            Error::Parse { path, line: Some(line), message } => {
+            Error::Parse {
+                path,
+                line: Some(line),
+                message,
+            } => {
                 write!(f, "{}:{}: {}", path.display(), line, message)
             }
-            Error::Parse { path, line: None, message } => write!(f, "{}: {}", path.display(), message),
+            Error::Parse {
+                path,
+                line: None,
+                message,
+            } => write!(f, "{}: {}", path.display(), message),
             Error::InvalidMesh(m) => write!(f, "invalid mesh: {m}"),
             Error::InvalidArgument(m) => write!(f, "{m}"),
             Error::Output { path, message } => write!(f, "{}: {}", path.display(), message),

@@ -24,7 +24,9 @@ impl DepthKind {
         match s {
             "z" => Ok(DepthKind::Z),
             "distance" => Ok(DepthKind::Distance),
-            _ => Err(Error::arg(format!("unknown depth kind {s:?} (expected z or distance)"))),
+            _ => Err(Error::arg(format!(
+                "unknown depth kind {s:?} (expected z or distance)"
+            ))),
         }
     }
 }
@@ -46,7 +48,13 @@ impl DepthImage {
     /// An image where every pixel misses.
     pub fn empty(width: u32, height: u32, kind: DepthKind) -> DepthImage {
         let n = width as usize * height as usize;
-        DepthImage { width, height, kind, depth: vec![f32::INFINITY; n], triangle_id: vec![-1; n] }
+        DepthImage {
+            width,
+            height,
+            kind,
+            depth: vec![f32::INFINITY; n],
+            triangle_id: vec![-1; n],
+        }
     }
 
     /// Number of pixels whose ray hits the mesh.

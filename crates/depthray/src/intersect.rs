@@ -1,1 +1,221 @@
-//! The one shared watertight ray–triangle test (being written).
+//! The one shared watertight ray–triangle test, used by every ray-based method.
+//!
+//! Woop, Benthin, Wald, "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013 (as in pbrt-v4's
+//! `IntersectTriangle`): the ray is made the +z axis of a sheared frame, the 2D edge functions
+//! are evaluated there, and an edge function that rounds to exactly zero is recomputed in f64.
+//! A ray that passes through a shared edge or vertex therefore hits at least one of the
+//! triangles that share it: no cracks. Every method calls this same code on the same f32 inputs,
+//! so their images can be compared bit for bit.
+//!
+//! Conventions:
+//! - double-sided: the winding does not matter;
+//! - `t` is the ray parameter (`origin + t * dir`, `dir` not normalised); a hit needs `t > 0`;
+//! - degenerate triangles (all edge functions zero, `det == 0`) never hit;
+//! - ties: among hits with equal `t` the lower triangle index wins ([`Hit::closer_than`]), so
+//!   the result never depends on the order in which a method visits triangles.
+
+use crate::camera::Ray;
+use crate::geom::Vec3;
+
+/// A ray prepared for the watertight test: the permutation and shear that make its direction
+/// the +z axis.
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedRay {
+    pub origin: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+/// The nearest hit found so far: ray parameter and triangle index.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    /// Triangle index, `u32::MAX` for no hit.
+    pub triangle: u32,
+}
+
+impl Hit {
+    pub const NONE: Hit = Hit {
+        t: f32::INFINITY,
+        triangle: u32::MAX,
+    };
+
+    pub fn is_hit(&self) -> bool {
+        self.triangle != u32::MAX
+    }
+
+    /// The tie rule: nearer `t` first, then the lower triangle index.
+    #[inline(always)]
+    pub fn closer_than(&self, other: &Hit) -> bool {
+        self.t < other.t || (self.t == other.t && self.triangle < other.triangle)
+    }
+
+    /// Keeps the closer of `self` and a candidate.
+    #[inline(always)]
+    pub fn update(&mut self, t: f32, triangle: u32) {
+        let h = Hit { t, triangle };
+        if h.closer_than(self) {
+            *self = h;
+        }
+    }
+}
+
+impl PreparedRay {
+    #[inline]
+    pub fn new(ray: &Ray) -> PreparedRay {
+        let d = ray.dir;
+        let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
+        let kz = if ax > ay && ax > az {
+            0
+        } else if ay > az {
+            1
+        } else {
+            2
+        };
+        let mut kx = if kz == 2 { 0 } else { kz + 1 };
+        let mut ky = if kx == 2 { 0 } else { kx + 1 };
+        // Keep the winding of the sheared frame right-handed.
+        if d.axis(kz) < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let dz = d.axis(kz);
+        PreparedRay {
+            origin: ray.origin,
+            kx,
+            ky,
+            kz,
+            sx: d.axis(kx) / dz,
+            sy: d.axis(ky) / dz,
+            sz: 1.0 / dz,
+        }
+    }
+
+    /// The watertight test. Returns the ray parameter `t > 0` of the hit, if any. A ray with a
+    /// zero direction never hits (its `sz` is infinite and every `t` is NaN or infinite).
+    #[inline(always)]
+    pub fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<f32> {
+        let a = p0 - self.origin;
+        let b = p1 - self.origin;
+        let c = p2 - self.origin;
+        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
+        let (az, bz, cz) = (a.axis(kz), b.axis(kz), c.axis(kz));
+        let ax = a.axis(kx) - self.sx * az;
+        let ay = a.axis(ky) - self.sy * az;
+        let bx = b.axis(kx) - self.sx * bz;
+        let by = b.axis(ky) - self.sy * bz;
+        let cx = c.axis(kx) - self.sx * cz;
+        let cy = c.axis(ky) - self.sy * cz;
+
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 {
+            // Exactly on an edge in f32: decide in f64 so that neighbours agree.
+            let (ax, ay, bx, by, cx, cy) = (
+                ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+            );
+            u = (cx * by - cy * bx) as f32;
+            v = (ax * cy - ay * cx) as f32;
+            w = (bx * ay - by * ax) as f32;
+        }
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 {
+            return None;
+        }
+        let t_scaled = (u * az + v * bz + w * cz) * self.sz;
+        let t = t_scaled / det;
+        // `t > 0` also rejects NaN (degenerate rays or overflowing coordinates).
+        if t > 0.0 && t.is_finite() {
+            Some(t)
+        } else {
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(o: [f32; 3], d: [f32; 3]) -> PreparedRay {
+        PreparedRay::new(&Ray {
+            origin: Vec3::from_array(o),
+            dir: Vec3::from_array(d),
+        })
+    }
+
+    const P: [Vec3; 3] = [
+        Vec3::new(-1.0, -1.0, 5.0),
+        Vec3::new(1.0, -1.0, 5.0),
+        Vec3::new(0.0, 1.0, 5.0),
+    ];
+
+    #[test]
+    fn hits_at_known_t_both_windings() {
+        let r = ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+        assert_eq!(r.intersect(P[0], P[1], P[2]), Some(5.0));
+        assert_eq!(r.intersect(P[0], P[2], P[1]), Some(5.0));
+        let r = ray([0.0, 0.0, 0.0], [0.0, 0.0, 0.5]);
+        assert_eq!(r.intersect(P[0], P[1], P[2]), Some(10.0));
+    }
+
+    #[test]
+    fn misses_behind_outside_and_degenerate() {
+        assert_eq!(
+            ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]).intersect(P[0], P[1], P[2]),
+            None
+        );
+        assert_eq!(
+            ray([5.0, 0.0, 0.0], [0.0, 0.0, 1.0]).intersect(P[0], P[1], P[2]),
+            None
+        );
+        let r = ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+        assert_eq!(r.intersect(P[0], P[0], P[1]), None);
+        assert_eq!(
+            ray([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]).intersect(P[0], P[1], P[2]),
+            None
+        );
+    }
+
+    #[test]
+    fn shared_edge_hit_by_at_least_one() {
+        // Two triangles sharing the edge x = 0; rays exactly on the edge.
+        let q = [
+            Vec3::new(0.0, -1.0, 3.0),
+            Vec3::new(0.0, 1.0, 3.0),
+            Vec3::new(-1.0, 0.0, 3.0),
+            Vec3::new(1.0, 0.0, 3.0),
+        ];
+        for k in -10..=10 {
+            let y = k as f32 * 0.0937;
+            let r = ray([0.0, y, 0.0], [0.0, 0.0, 1.0]);
+            let left = r.intersect(q[0], q[1], q[2]);
+            let right = r.intersect(q[1], q[0], q[3]);
+            assert!(left.is_some() || right.is_some(), "ray at y={y} escaped");
+        }
+    }
+
+    #[test]
+    fn tie_rule_prefers_lower_index() {
+        let mut h = Hit::NONE;
+        h.update(2.0, 7);
+        h.update(2.0, 3);
+        h.update(2.0, 5);
+        assert_eq!(
+            h,
+            Hit {
+                t: 2.0,
+                triangle: 3
+            }
+        );
+        h.update(1.0, 9);
+        assert_eq!(h.triangle, 9);
+    }
+}

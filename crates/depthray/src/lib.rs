@@ -8,7 +8,7 @@
 //! `(u + 0.5, v + 0.5)`, depth is camera-frame `z` by default or `distance` along the ray,
 //! misses are `inf`, triangle id `-1`.
 //!
-//! ```ignore
+//! ```
 //! use depthray::{Mesh, Method, Scene, RenderOptions, views::ViewPreset, camera::Projection};
 //! let mesh = Mesh::new(
 //!     vec![[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]],
@@ -18,7 +18,11 @@
 //! let cams = ViewPreset::parse("front").unwrap()
 //!     .cameras(&scene.mesh(), 32, 32, Projection::Perspective, 40.0).unwrap();
 //! let out = scene.render(&cams[0].camera, &RenderOptions::default()).unwrap();
-//! assert_eq!(out.image.hit_count(), 32 * 32); // the square fills the fitted view
+//! // The fitted view inscribes the square's bounding circle in the image: the centre is hit
+//! // at z = the camera's distance, the corners miss (inf, triangle id -1).
+//! let centre = out.image.depth[16 * 32 + 16];
+//! assert!(centre.is_finite() && out.image.triangle_id[16 * 32 + 16] >= 0);
+//! assert!(out.image.depth[0].is_infinite() && out.image.triangle_id[0] == -1);
 //! ```
 
 pub mod camera;

@@ -68,26 +68,39 @@ pub struct MeshInfo {
 impl Mesh {
     /// Builds a mesh, checking the invariants. `what` names the source in error messages.
     pub fn new(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>) -> Result<Mesh> {
-        if let Some(i) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        if let Some(i) = positions
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
             return Err(Error::InvalidMesh(format!(
                 "vertex {i} has a non-finite coordinate {:?}",
                 positions[i]
             )));
         }
         let n = positions.len() as u64;
-        if let Some(i) = triangles.iter().position(|t| t.iter().any(|&k| k as u64 >= n)) {
+        if let Some(i) = triangles
+            .iter()
+            .position(|t| t.iter().any(|&k| k as u64 >= n))
+        {
             return Err(Error::InvalidMesh(format!(
                 "triangle {i} has index out of range {:?} (mesh has {n} vertices)",
                 triangles[i]
             )));
         }
-        Ok(Mesh { positions, triangles })
+        Ok(Mesh {
+            positions,
+            triangles,
+        })
     }
 
     /// Builds a mesh whose invariants the caller has already checked (loaders).
+    #[allow(dead_code)] // used by the loaders
     pub(crate) fn new_unchecked(positions: Vec<[f32; 3]>, triangles: Vec<[u32; 3]>) -> Mesh {
         debug_assert!(Mesh::new(positions.clone(), triangles.clone()).is_ok());
-        Mesh { positions, triangles }
+        Mesh {
+            positions,
+            triangles,
+        }
     }
 
     pub fn positions(&self) -> &[[f32; 3]] {
@@ -139,7 +152,10 @@ impl Mesh {
                 r2 = r2.max(d.dot(d));
             }
         }
-        Some(BoundingSphere { center, radius: r2.sqrt() })
+        Some(BoundingSphere {
+            center,
+            radius: r2.sqrt(),
+        })
     }
 
     /// Counts, bounds, degeneracies and watertightness (O(M log M)).
@@ -201,7 +217,13 @@ mod tests {
 
     #[test]
     fn tetrahedron_is_watertight_and_triangle_is_not() {
-        let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [5.0, 5.0, 5.0]];
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [5.0, 5.0, 5.0],
+        ];
         let tet = Mesh::new(p.clone(), vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]).unwrap();
         let info = tet.info();
         assert!(info.watertight);

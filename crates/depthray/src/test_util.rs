@@ -1,1 +1,147 @@
-//! Scene generators shared by tests, examples and benchmarks (being written).
+//! Scene generators shared by tests, examples and benchmarks: analytic shapes with known answers.
+
+use crate::geom::DVec3;
+use crate::mesh::Mesh;
+
+/// An axis-aligned square `[-h, h]^2` in the plane `z = z0`, two triangles.
+pub fn square(h: f32, z0: f32) -> Mesh {
+    Mesh::new(
+        vec![[-h, -h, z0], [h, -h, z0], [h, h, z0], [-h, h, z0]],
+        vec![[0, 1, 2], [0, 2, 3]],
+    )
+    .expect("valid square")
+}
+
+/// An axis-aligned box from `lo` to `hi`, 12 outward-facing triangles.
+pub fn cuboid(lo: [f32; 3], hi: [f32; 3]) -> Mesh {
+    let p: Vec<[f32; 3]> = (0..8)
+        .map(|i| {
+            [
+                if i & 1 == 0 { lo[0] } else { hi[0] },
+                if i & 2 == 0 { lo[1] } else { hi[1] },
+                if i & 4 == 0 { lo[2] } else { hi[2] },
+            ]
+        })
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let t = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    Mesh::new(p, t).expect("valid cuboid")
+}
+
+/// A unit cube centred at the origin (side 1).
+pub fn unit_cube() -> Mesh {
+    cuboid([-0.5; 3], [0.5; 3])
+}
+
+/// A geodesic sphere: an icosahedron subdivided `level` times and projected to radius `r`
+/// (20 * 4^level triangles, closed and consistently oriented).
+pub fn icosphere(level: u32, r: f64) -> Mesh {
+    let phi = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut v: Vec<DVec3> = [
+        (-1.0, phi, 0.0),
+        (1.0, phi, 0.0),
+        (-1.0, -phi, 0.0),
+        (1.0, -phi, 0.0),
+        (0.0, -1.0, phi),
+        (0.0, 1.0, phi),
+        (0.0, -1.0, -phi),
+        (0.0, 1.0, -phi),
+        (phi, 0.0, -1.0),
+        (phi, 0.0, 1.0),
+        (-phi, 0.0, -1.0),
+        (-phi, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| DVec3::new(x, y, z).normalized())
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let mut mid = std::collections::HashMap::new();
+        let mut midpoint = |a: u32, b: u32, v: &mut Vec<DVec3>| -> u32 {
+            let key = (a.min(b), a.max(b));
+            *mid.entry(key).or_insert_with(|| {
+                v.push(((v[a as usize] + v[b as usize]) * 0.5).normalized());
+                (v.len() - 1) as u32
+            })
+        };
+        let mut next = Vec::with_capacity(f.len() * 4);
+        for [a, b, c] in f {
+            let ab = midpoint(a, b, &mut v);
+            let bc = midpoint(b, c, &mut v);
+            let ca = midpoint(c, a, &mut v);
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        f = next;
+    }
+    let p = v.iter().map(|p| (*p * r).as_f32().to_array()).collect();
+    Mesh::new(p, f).expect("valid icosphere")
+}
+
+/// A deterministic pseudo-random number in [0, 1) from an integer (splitmix64).
+pub fn hash01(mut x: u64) -> f64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^= x >> 31;
+    (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// An icosphere whose vertices are moved radially by up to `amount * r` (deterministic): closed,
+/// with irregular triangles, for watertightness tests.
+pub fn perturbed_icosphere(level: u32, r: f64, amount: f64) -> Mesh {
+    let m = icosphere(level, r);
+    let p = m
+        .positions()
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let s = 1.0 + amount * (2.0 * hash01(i as u64) - 1.0);
+            [p[0] * s as f32, p[1] * s as f32, p[2] * s as f32]
+        })
+        .collect();
+    Mesh::new(p, m.triangles().to_vec()).expect("valid perturbed icosphere")
+}
+
+/// A staircase of `n` steps (each step a box), for occlusion tests.
+pub fn stairs(n: u32) -> Mesh {
+    let mut p = Vec::new();
+    let mut t = Vec::new();
+    for i in 0..n {
+        let b = cuboid([i as f32, 0.0, 0.0], [i as f32 + 1.0, (i + 1) as f32, 1.0]);
+        let base = p.len() as u32;
+        p.extend_from_slice(b.positions());
+        t.extend(b.triangles().iter().map(|tr| tr.map(|k| k + base)));
+    }
+    Mesh::new(p, t).expect("valid stairs")
+}

@@ -1,15 +1,232 @@
-//! Methods (being written).
+//! The methods, all behind one [`Renderer`] interface, chosen by [`Method`] name once per scene.
+//!
+//! | name | module | what |
+//! |---|---|---|
+//! | `naive` | [`naive`] | every ray against every triangle (paper's Algorithm 2); the oracle |
+//! | `enhanced` | [`enhanced`] | the paper's Algorithm 1, faithfully |
+//! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
+//!
+//! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
+//! [`crate::intersect::PreparedRay::intersect`] under the shared tie rule, so their images are
+//! identical bit for bit (depth and triangle id).
+
+pub mod enhanced;
+pub mod naive;
+pub mod zbuffer_naive;
+
 use std::sync::Arc;
-use crate::{Camera, DepthImage, DepthKind, Mesh, Result, Stats};
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method { Naive }
-#[derive(Clone, Debug, Default)]
-pub struct RenderOptions { pub depth: DepthKind, pub stats: bool }
-pub struct Rendered { pub image: DepthImage, pub stats: Stats }
-pub trait Renderer: Send + Sync { fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered>; }
-pub struct Scene { mesh: Arc<Mesh> }
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::image::{DepthImage, DepthKind};
+use crate::intersect::Hit;
+use crate::mesh::Mesh;
+use crate::stats::Stats;
+
+/// A method, by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    Naive,
+    Enhanced,
+    ZbufferNaive,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::Naive, Method::Enhanced, Method::ZbufferNaive];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Naive => "naive",
+            Method::Enhanced => "enhanced",
+            Method::ZbufferNaive => "zbuffer-naive",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Method> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+                Error::arg(format!(
+                    "unknown method {s:?} (expected one of {})",
+                    names.join(", ")
+                ))
+            })
+    }
+
+    /// Whether the method is exact (same image as `naive`). `zbuffer-naive` is not: it leaves
+    /// holes by design.
+    pub fn is_exact(self) -> bool {
+        !matches!(self, Method::ZbufferNaive)
+    }
+}
+
+/// Options of one render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// What the depth values measure.
+    pub depth: DepthKind,
+    /// Gather the counters of [`Stats`] (times are always measured).
+    pub stats: bool,
+    /// Trace only rows `v` with `v % row_stride == 0` (1 = every row). The other rows stay
+    /// misses and are not counted: used to estimate `naive` on huge meshes from a sample.
+    pub row_stride: u32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            depth: DepthKind::Z,
+            stats: false,
+            row_stride: 1,
+        }
+    }
+}
+
+/// A rendered view: the image and what it cost.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub image: DepthImage,
+    pub stats: Stats,
+}
+
+/// A method prepared for one mesh: `render` is called once per view. Per-mesh work (a BVH
+/// build) happens when the renderer is made; per-view work (the `enhanced` projection and sort)
+/// is counted in [`Stats::prepare_s`].
+pub trait Renderer: Send + Sync {
+    fn method(&self) -> Method;
+    fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered;
+}
+
+/// A mesh with a prepared method.
+pub struct Scene {
+    mesh: Arc<Mesh>,
+    renderer: Box<dyn Renderer>,
+    /// Seconds spent preparing the method for this mesh (a per-mesh build).
+    pub build_s: f64,
+}
+
 impl Scene {
-    pub fn new(mesh: Arc<Mesh>, _m: Method) -> Result<Scene> { Ok(Scene { mesh }) }
-    pub fn mesh(&self) -> &Arc<Mesh> { &self.mesh }
-    pub fn render(&self, _c: &Camera, _o: &RenderOptions) -> Result<Rendered> { unimplemented!() }
+    pub fn new(mesh: Arc<Mesh>, method: Method) -> Result<Scene> {
+        let start = Instant::now();
+        let renderer: Box<dyn Renderer> = match method {
+            Method::Naive => Box::new(naive::Naive::new(mesh.clone())),
+            Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
+            Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
+        };
+        Ok(Scene {
+            mesh,
+            renderer,
+            build_s: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    pub fn mesh(&self) -> &Arc<Mesh> {
+        &self.mesh
+    }
+
+    pub fn method(&self) -> Method {
+        self.renderer.method()
+    }
+
+    pub fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
+        if opts.row_stride == 0 {
+            return Err(Error::arg("row_stride must be at least 1"));
+        }
+        Ok(self.renderer.render(camera, opts))
+    }
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (0 = all cores).
+pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Result<R> {
+    if threads == 0 {
+        return Ok(f());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?;
+    Ok(pool.install(f))
+}
+
+/// Per-pixel counters a method bumps when statistics are on.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Counters {
+    pub rays: u64,
+    pub ray_triangle_tests: u64,
+    pub bbox_tests: u64,
+    pub nodes_visited: u64,
+    pub fragments: u64,
+}
+
+impl Counters {
+    pub fn add(mut self, o: Counters) -> Counters {
+        self.rays += o.rays;
+        self.ray_triangle_tests += o.ray_triangle_tests;
+        self.bbox_tests += o.bbox_tests;
+        self.nodes_visited += o.nodes_visited;
+        self.fragments += o.fragments;
+        self
+    }
+
+    pub fn into_stats(self, image: &DepthImage) -> Stats {
+        Stats {
+            rays: self.rays,
+            hit_pixels: image.hit_count() as u64,
+            ray_triangle_tests: self.ray_triangle_tests,
+            bbox_tests: self.bbox_tests,
+            nodes_visited: self.nodes_visited,
+            fragments: self.fragments,
+            ..Stats::default()
+        }
+    }
+}
+
+/// Converts a per-pixel nearest hit into the image's depth kind.
+#[inline]
+pub(crate) fn depth_value(camera: &Camera, kind: DepthKind, u: u32, v: u32, hit: &Hit) -> f32 {
+    if !hit.is_hit() {
+        return f32::INFINITY;
+    }
+    match kind {
+        DepthKind::Z => hit.t,
+        DepthKind::Distance => (hit.t as f64 * camera.distance_per_z(u, v)) as f32,
+    }
+}
+
+/// The shared per-pixel driver of the ray-based methods: rows in parallel, `pixel(u, v, c)`
+/// returns the nearest hit of pixel (u, v)'s ray, bumping `c` when statistics are on.
+pub(crate) fn trace_rows(
+    camera: &Camera,
+    opts: &RenderOptions,
+    pixel: impl Fn(u32, u32, &mut Counters) -> Hit + Sync,
+) -> (DepthImage, Counters) {
+    let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+    let w = camera.width as usize;
+    let stride = opts.row_stride.max(1) as usize;
+    let counters = image
+        .depth
+        .par_chunks_mut(w)
+        .zip(image.triangle_id.par_chunks_mut(w))
+        .enumerate()
+        .filter(|(v, _)| v % stride == 0)
+        .map(|(v, (depth_row, id_row))| {
+            let mut c = Counters::default();
+            for u in 0..w {
+                let hit = pixel(u as u32, v as u32, &mut c);
+                depth_row[u] = depth_value(camera, opts.depth, u as u32, v as u32, &hit);
+                id_row[u] = if hit.is_hit() {
+                    hit.triangle as i32
+                } else {
+                    -1
+                };
+            }
+            c
+        })
+        .reduce(Counters::default, Counters::add);
+    (image, counters)
 }
