@@ -1,7 +1,380 @@
-//! PyO3 bindings of depthray (being written).
+//! PyO3 bindings of depthray: conversions between numpy and the core types, and GIL release
+//! around every render. No algorithm logic lives here.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use depthray::camera::{Camera as CoreCamera, Intrinsics, Pose, Projection};
+use depthray::geom::DVec3;
+use depthray::views::{UpAxis, ViewPreset};
+use depthray::{DepthKind, Error, Method, RenderOptions, Scene as CoreScene};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyArrayMethods};
+use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// Core errors as Python exceptions: file problems are `OSError` / `ValueError` with the
+/// core's message (which names the file and line).
+fn err(e: Error) -> PyErr {
+    match e {
+        Error::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// A triangle mesh (see `depthray.Mesh`).
+#[pyclass(module = "depthray._core", frozen)]
+#[derive(Clone)]
+struct Mesh(Arc<depthray::Mesh>);
+
+#[pymethods]
+impl Mesh {
+    /// `vertices` (n, 3) and `faces` (m, 3), converted to float32 / uint32 if needed (one copy
+    /// into the Rust-owned mesh, so renders can run without the GIL).
+    #[new]
+    fn new(
+        vertices: PyArrayLike2<'_, f32, AllowTypeChange>,
+        faces: PyArrayLike2<'_, u32, AllowTypeChange>,
+    ) -> PyResult<Self> {
+        let (v, f) = (vertices.as_array(), faces.as_array());
+        if v.ncols() != 3 || f.ncols() != 3 {
+            return Err(PyValueError::new_err(format!(
+                "vertices must be (n, 3) and faces (m, 3); got {:?} and {:?}",
+                v.shape(),
+                f.shape()
+            )));
+        }
+        let positions = v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let triangles = f.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        Ok(Mesh(Arc::new(
+            depthray::Mesh::new(positions, triangles).map_err(err)?,
+        )))
+    }
+
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let flat: Vec<f32> = self.0.positions().iter().flatten().copied().collect();
+        flat.into_pyarray(py).reshape([self.0.positions().len(), 3])
+    }
+
+    #[getter]
+    fn faces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u32>>> {
+        let flat: Vec<u32> = self.0.triangles().iter().flatten().copied().collect();
+        flat.into_pyarray(py).reshape([self.0.triangles().len(), 3])
+    }
+
+    #[getter]
+    fn num_triangles(&self) -> usize {
+        self.0.num_triangles()
+    }
+
+    #[getter]
+    fn num_vertices(&self) -> usize {
+        self.0.positions().len()
+    }
+
+    /// Counts, bounds, degeneracies and watertightness as a dict.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = py.detach(|| self.0.info());
+        let d = PyDict::new(py);
+        d.set_item("vertices", i.vertices)?;
+        d.set_item("triangles", i.triangles)?;
+        d.set_item("unreferenced_vertices", i.unreferenced_vertices)?;
+        d.set_item("degenerate_triangles", i.degenerate_triangles)?;
+        d.set_item("boundary_edges", i.boundary_edges)?;
+        d.set_item("nonmanifold_edges", i.nonmanifold_edges)?;
+        d.set_item("watertight", i.watertight)?;
+        d.set_item("bounds_min", i.bounds.min.to_array())?;
+        d.set_item("bounds_max", i.bounds.max.to_array())?;
+        Ok(d)
+    }
+}
+
+/// Loads a mesh file; returns `(mesh, report)` where the report says what was fixed.
+#[pyfunction]
+fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Mesh, Bound<'py, PyDict>)> {
+    let loaded = py.detach(|| depthray::io::load(&path)).map_err(err)?;
+    let d = PyDict::new(py);
+    let r = &loaded.report;
+    d.set_item("format", r.format.map(|f| format!("{f:?}").to_lowercase()))?;
+    d.set_item("gzipped", r.gzipped)?;
+    d.set_item("polygons_triangulated", r.polygons_triangulated)?;
+    d.set_item("faces_dropped", r.faces_dropped)?;
+    d.set_item("notes", r.notes.clone())?;
+    Ok((Mesh(Arc::new(loaded.mesh)), d))
+}
+
+fn mat4(m: [[f64; 4]; 4]) -> Vec<Vec<f64>> {
+    m.iter().map(|r| r.to_vec()).collect()
+}
+
+fn to_mat4(rows: Vec<Vec<f64>>) -> PyResult<[[f64; 4]; 4]> {
+    let mut m = [[0.0; 4]; 4];
+    if rows.len() != 4 || rows.iter().any(|r| r.len() != 4) {
+        return Err(PyValueError::new_err(
+            "world_from_camera must be a 4x4 matrix",
+        ));
+    }
+    for (i, r) in rows.iter().enumerate() {
+        m[i].copy_from_slice(r);
+    }
+    Ok(m)
+}
+
+/// A camera (see `depthray.Camera`).
+#[pyclass(module = "depthray._core", frozen)]
+#[derive(Clone)]
+struct Camera(CoreCamera);
+
+#[pymethods]
+impl Camera {
+    #[new]
+    #[pyo3(signature = (width, height, fx, fy, cx, cy, world_from_camera, projection="perspective", opengl=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        width: u32,
+        height: u32,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+        world_from_camera: Vec<Vec<f64>>,
+        projection: &str,
+        opengl: bool,
+    ) -> PyResult<Self> {
+        let m = to_mat4(world_from_camera)?;
+        let pose = if opengl {
+            Pose::from_opengl_matrix(m)
+        } else {
+            Pose::from_matrix(m)
+        }
+        .map_err(err)?;
+        let proj = Projection::parse(projection).map_err(err)?;
+        let k = Intrinsics { fx, fy, cx, cy };
+        Ok(Camera(
+            CoreCamera::new(width, height, proj, k, pose).map_err(err)?,
+        ))
+    }
+
+    #[staticmethod]
+    fn look_at_pose(eye: [f64; 3], target: [f64; 3], up: [f64; 3]) -> PyResult<Vec<Vec<f64>>> {
+        let p = Pose::look_at(
+            DVec3::from_array(eye),
+            DVec3::from_array(target),
+            DVec3::from_array(up),
+        )
+        .map_err(err)?;
+        Ok(mat4(p.matrix()))
+    }
+
+    #[staticmethod]
+    fn from_fov(
+        width: u32,
+        height: u32,
+        fov_y_degrees: f64,
+        world_from_camera: Vec<Vec<f64>>,
+    ) -> PyResult<Self> {
+        let pose = Pose::from_matrix(to_mat4(world_from_camera)?).map_err(err)?;
+        Ok(Camera(
+            CoreCamera::perspective_fov(width, height, fov_y_degrees, pose).map_err(err)?,
+        ))
+    }
+
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    fn from_ortho(
+        width: u32,
+        height: u32,
+        left: f64,
+        right: f64,
+        top: f64,
+        bottom: f64,
+        world_from_camera: Vec<Vec<f64>>,
+    ) -> PyResult<Self> {
+        let pose = Pose::from_matrix(to_mat4(world_from_camera)?).map_err(err)?;
+        Ok(Camera(
+            CoreCamera::orthographic(width, height, left, right, top, bottom, pose).map_err(err)?,
+        ))
+    }
+
+    #[staticmethod]
+    #[pyo3(signature = (mesh, view_dir, up, width, height, projection="perspective", fov_y_degrees=40.0))]
+    fn fit(
+        mesh: &Mesh,
+        view_dir: [f64; 3],
+        up: [f64; 3],
+        width: u32,
+        height: u32,
+        projection: &str,
+        fov_y_degrees: f64,
+    ) -> PyResult<Self> {
+        let sphere = mesh.0.bounding_sphere().ok_or_else(|| {
+            PyValueError::new_err("cannot fit a camera to a mesh with no triangles")
+        })?;
+        let proj = Projection::parse(projection).map_err(err)?;
+        let c = CoreCamera::fit(
+            sphere,
+            DVec3::from_array(view_dir),
+            DVec3::from_array(up),
+            width,
+            height,
+            proj,
+            fov_y_degrees,
+        )
+        .map_err(err)?;
+        Ok(Camera(c))
+    }
+
+    #[getter]
+    fn width(&self) -> u32 {
+        self.0.width
+    }
+    #[getter]
+    fn height(&self) -> u32 {
+        self.0.height
+    }
+    #[getter]
+    fn projection(&self) -> &'static str {
+        self.0.projection.name()
+    }
+    /// Intrinsics `K` as a 3x3 nested list.
+    #[getter(K)]
+    fn k(&self) -> Vec<Vec<f64>> {
+        self.0
+            .intrinsics
+            .matrix()
+            .iter()
+            .map(|r| r.to_vec())
+            .collect()
+    }
+    /// Row-major 4x4 world-from-camera matrix (OpenCV frame).
+    #[getter]
+    fn world_from_camera(&self) -> Vec<Vec<f64>> {
+        mat4(self.0.pose.matrix())
+    }
+
+    fn __repr__(&self) -> String {
+        let k = self.0.intrinsics;
+        format!(
+            "Camera({}x{}, {}, fx={:.3}, fy={:.3}, cx={:.3}, cy={:.3}, eye={:?})",
+            self.0.width,
+            self.0.height,
+            self.0.projection.name(),
+            k.fx,
+            k.fy,
+            k.cx,
+            k.cy,
+            self.0.pose.center.to_array()
+        )
+    }
+}
+
+/// The cameras of a view preset fitted to a mesh: a list of `(name, Camera)`.
+#[pyfunction]
+#[pyo3(signature = (mesh, preset, width, height, projection="perspective", fov_y_degrees=40.0, up="y"))]
+fn view_cameras(
+    mesh: &Mesh,
+    preset: &str,
+    width: u32,
+    height: u32,
+    projection: &str,
+    fov_y_degrees: f64,
+    up: &str,
+) -> PyResult<Vec<(String, Camera)>> {
+    let p = ViewPreset::parse(preset).map_err(err)?;
+    let proj = Projection::parse(projection).map_err(err)?;
+    let up = UpAxis::parse(up).map_err(err)?;
+    let views = p
+        .cameras_up(&mesh.0, width, height, proj, fov_y_degrees, up)
+        .map_err(err)?;
+    Ok(views
+        .into_iter()
+        .map(|v| (v.name, Camera(v.camera)))
+        .collect())
+}
+
+/// A mesh prepared for one method; `render` once per view.
+#[pyclass(module = "depthray._core", frozen)]
+struct Scene(CoreScene);
+
+fn stats_dict<'py>(py: Python<'py>, s: &depthray::Stats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("rays", s.rays)?;
+    d.set_item("hit_pixels", s.hit_pixels)?;
+    d.set_item("ray_triangle_tests", s.ray_triangle_tests)?;
+    d.set_item("bbox_tests", s.bbox_tests)?;
+    d.set_item("nodes_visited", s.nodes_visited)?;
+    d.set_item("fragments", s.fragments)?;
+    d.set_item("hit_rate", s.hit_rate())?;
+    d.set_item("prepare_s", s.prepare_s)?;
+    d.set_item("search_s", s.search_s)?;
+    d.set_item("trace_s", s.trace_s)?;
+    Ok(d)
+}
+
+#[pymethods]
+impl Scene {
+    #[new]
+    #[pyo3(signature = (mesh, method="enhanced"))]
+    fn new(py: Python<'_>, mesh: &Mesh, method: &str) -> PyResult<Self> {
+        let m = Method::parse(method).map_err(err)?;
+        let mesh = mesh.0.clone();
+        Ok(Scene(py.detach(|| CoreScene::new(mesh, m)).map_err(err)?))
+    }
+
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.0.method().name()
+    }
+
+    #[getter]
+    fn build_s(&self) -> f64 {
+        self.0.build_s
+    }
+
+    /// Renders one view: `(depth (H, W) float32, triangle_id (H, W) int32, stats dict)`.
+    #[pyo3(signature = (camera, depth="z", stats=false, row_stride=1, threads=0))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        camera: &Camera,
+        depth: &str,
+        stats: bool,
+        row_stride: u32,
+        threads: usize,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray2<i32>>,
+        Bound<'py, PyDict>,
+    )> {
+        let opts = RenderOptions {
+            depth: DepthKind::parse(depth).map_err(err)?,
+            stats,
+            row_stride,
+        };
+        let cam = camera.0;
+        let out = py
+            .detach(|| depthray::methods::with_threads(threads, || self.0.render(&cam, &opts)))
+            .map_err(err)?
+            .map_err(err)?;
+        let shape = [out.image.height as usize, out.image.width as usize];
+        let d = out.image.depth.into_pyarray(py).reshape(shape)?;
+        let ids = out.image.triangle_id.into_pyarray(py).reshape(shape)?;
+        Ok((d, ids, stats_dict(py, &out.stats)?))
+    }
+}
 
 #[pymodule]
-fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Mesh>()?;
+    m.add_class::<Camera>()?;
+    m.add_class::<Scene>()?;
+    m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(view_cameras, m)?)?;
+    m.add(
+        "METHODS",
+        Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),
+    )?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
