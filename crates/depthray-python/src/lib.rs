@@ -293,6 +293,13 @@ fn view_cameras(
         .collect())
 }
 
+/// What `Scene.render` returns: depth (H, W), triangle ids (H, W), statistics.
+type RenderTuple<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray2<i32>>,
+    Bound<'py, PyDict>,
+);
+
 /// A mesh prepared for one method; `render` once per view.
 #[pyclass(module = "depthray._core", frozen)]
 struct Scene(CoreScene);
@@ -342,11 +349,7 @@ impl Scene {
         stats: bool,
         row_stride: u32,
         threads: usize,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray2<i32>>,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<RenderTuple<'py>> {
         let opts = RenderOptions {
             depth: DepthKind::parse(depth).map_err(err)?,
             stats,
