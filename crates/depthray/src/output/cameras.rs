@@ -1,0 +1,246 @@
+//! `cameras.json`: every view's camera, depth kind, files and png16 encoding, with the conventions.
+//!
+//! Enough to back-project any pixel of any output to a world point without reading the code:
+//! the file carries a `conventions` block spelling out the frame, pixel centres, the
+//! back-projection formula (the one in [`crate::camera`]), how to turn `distance` into `z`, and
+//! how to decode png16 values. [`read_cameras_json`] parses the views back, validating the
+//! cameras as [`Camera::new`] and [`Pose::from_matrix`] do, so a batch can resume from it.
+//!
+//! Floats are written shortest-round-trip and parsed exactly (serde_json's `float_roundtrip`),
+//! so a written and re-read camera is bit-identical.
+
+use std::collections::HashSet;
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::{Camera, Intrinsics, Pose, Projection};
+use crate::error::{Error, Result};
+use crate::image::DepthKind;
+use crate::output::atomic::write_atomic;
+use crate::output::png16::PngEncoding;
+
+/// The output files of one view, as names relative to the directory holding `cameras.json`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ViewFiles {
+    /// `(H, W)` float32 depth, `inf` = miss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub npy: Option<String>,
+    /// 16-bit PNG, decoded with the view's png16 scale and offset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub png16: Option<String>,
+    /// Float32 OpenEXR, channel `Z`, `inf` = miss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exr: Option<String>,
+    /// 8-bit colourised preview, for viewing only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preview: Option<String>,
+    /// `(H, W)` int32 triangle ids, `-1` = miss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub triangle_ids: Option<String>,
+}
+
+/// One view as recorded in `cameras.json`. Its `index` in the file is its position in the list.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewRecord {
+    /// Unique within one `cameras.json`; the stem of the view's file names.
+    pub name: String,
+    pub camera: Camera,
+    pub depth_kind: DepthKind,
+    pub files: ViewFiles,
+    /// Present when a png16 file was written.
+    pub png16: Option<PngEncoding>,
+}
+
+impl ViewRecord {
+    /// A record with no files yet.
+    pub fn new(name: impl Into<String>, camera: Camera, depth_kind: DepthKind) -> ViewRecord {
+        ViewRecord {
+            name: name.into(),
+            camera,
+            depth_kind,
+            files: ViewFiles::default(),
+            png16: None,
+        }
+    }
+}
+
+/// The `conventions` block: fixed text written into every `cameras.json`.
+#[derive(Serialize)]
+struct Conventions {
+    frame: &'static str,
+    pixel_centre: &'static str,
+    row0: &'static str,
+    units: &'static str,
+    #[serde(rename = "K")]
+    k: &'static str,
+    world_from_camera: &'static str,
+    depth: &'static str,
+    back_projection: &'static str,
+    distance_to_z: &'static str,
+    png16: &'static str,
+    miss: &'static str,
+    arrays: &'static str,
+}
+
+const CONVENTIONS: Conventions = Conventions {
+    frame: "OpenCV: x right, y down, z forward",
+    pixel_centre: "pixel (u, v) (u = column, v = row, 0-based) has its centre at (u+0.5, v+0.5)",
+    row0: "top",
+    units: "depths and translations are in the mesh's world units",
+    k: "[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]; pixels for perspective, pixels per world unit for \
+        orthographic (whose image plane is the camera's z = 0 plane)",
+    world_from_camera: "row-major 4x4 rigid transform taking camera-frame points to world points; \
+        columns 0..2 are the camera's x, y, z axes in world coordinates, column 3 its centre",
+    depth: "depth_kind 'z': camera-frame z (along the optical axis); 'distance': Euclidean \
+        distance from the ray origin (the camera centre for perspective, the pixel's point on the \
+        z = 0 image plane for orthographic) to the hit",
+    back_projection: "x_c = (u + 0.5 - cx) / fx * s, y_c = (v + 0.5 - cy) / fy * s, \
+        p_c = (x_c, y_c, z) with s = z for perspective and s = 1 for orthographic; \
+        p_world = world_from_camera @ [x_c, y_c, z, 1]",
+    distance_to_z: "perspective: z = distance / sqrt(((u + 0.5 - cx) / fx)^2 + \
+        ((v + 0.5 - cy) / fy)^2 + 1); orthographic: z = distance",
+    png16: "depth = value / png16_scale + png16_offset; value 0 = miss; png16_clamped counts hit \
+        pixels clamped into 1..65535",
+    miss: "inf in float outputs (npy, exr), 0 in png16, black in the preview, -1 in triangle ids",
+    arrays: "npy depth (H, W) float32 and triangle ids (H, W) int32, row-major, row 0 at the top; \
+        exr: one FLOAT channel 'Z'",
+};
+
+/// One view as it appears in the file.
+#[derive(Serialize, Deserialize)]
+struct ViewJson {
+    name: String,
+    index: usize,
+    width: u32,
+    height: u32,
+    projection: String,
+    depth_kind: String,
+    #[serde(rename = "K")]
+    k: [[f64; 3]; 3],
+    world_from_camera: [[f64; 4]; 4],
+    files: ViewFiles,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    png16_scale: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    png16_offset: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    png16_clamped: Option<u64>,
+}
+
+impl ViewJson {
+    fn from_record(index: usize, r: &ViewRecord) -> ViewJson {
+        let c = &r.camera;
+        ViewJson {
+            name: r.name.clone(),
+            index,
+            width: c.width,
+            height: c.height,
+            projection: c.projection.name().to_string(),
+            depth_kind: r.depth_kind.name().to_string(),
+            k: c.intrinsics.matrix(),
+            world_from_camera: c.pose.matrix(),
+            files: r.files.clone(),
+            png16_scale: r.png16.map(|e| e.scale),
+            png16_offset: r.png16.map(|e| e.offset),
+            png16_clamped: r.png16.map(|e| e.clamped),
+        }
+    }
+
+    fn into_record(self, position: usize) -> std::result::Result<ViewRecord, String> {
+        let what = |m: String| format!("view {position} ({:?}): {m}", self.name);
+        if self.index != position {
+            return Err(what(format!(
+                "index is {}, expected its position {position}",
+                self.index
+            )));
+        }
+        let k = self.k;
+        if k[0][1] != 0.0 || k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] {
+            return Err(what(format!(
+                "K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k:?}"
+            )));
+        }
+        let projection = Projection::parse(&self.projection).map_err(|e| what(e.to_string()))?;
+        let depth_kind = DepthKind::parse(&self.depth_kind).map_err(|e| what(e.to_string()))?;
+        let pose = Pose::from_matrix(self.world_from_camera).map_err(|e| what(e.to_string()))?;
+        let intrinsics = Intrinsics {
+            fx: k[0][0],
+            fy: k[1][1],
+            cx: k[0][2],
+            cy: k[1][2],
+        };
+        let camera = Camera::new(self.width, self.height, projection, intrinsics, pose)
+            .map_err(|e| what(e.to_string()))?;
+        let png16 = match (self.png16_scale, self.png16_offset) {
+            (Some(scale), Some(offset)) => Some(PngEncoding {
+                scale,
+                offset,
+                clamped: self.png16_clamped.unwrap_or(0),
+            }),
+            (None, None) => None,
+            _ => {
+                return Err(what(
+                    "png16_scale and png16_offset must come together".into(),
+                ))
+            }
+        };
+        Ok(ViewRecord {
+            name: self.name,
+            camera,
+            depth_kind,
+            files: self.files,
+            png16,
+        })
+    }
+}
+
+#[derive(Serialize)]
+struct CamerasOut<'a> {
+    depthray_version: &'a str,
+    conventions: &'a Conventions,
+    views: Vec<ViewJson>,
+}
+
+#[derive(Deserialize)]
+struct CamerasIn {
+    views: Vec<ViewJson>,
+}
+
+/// Writes `views` to `path` (conventionally `DIR/cameras.json`) as pretty JSON, atomically.
+/// View names must be unique.
+pub fn write_cameras_json(path: &Path, views: &[ViewRecord]) -> Result<()> {
+    let mut seen = HashSet::new();
+    if let Some(dup) = views.iter().find(|v| !seen.insert(v.name.as_str())) {
+        return Err(Error::output(
+            path,
+            format!("view name {:?} appears twice", dup.name),
+        ));
+    }
+    let doc = CamerasOut {
+        depthray_version: env!("CARGO_PKG_VERSION"),
+        conventions: &CONVENTIONS,
+        views: views
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ViewJson::from_record(i, v))
+            .collect(),
+    };
+    write_atomic(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &doc)?;
+        w.write_all(b"\n")
+    })
+}
+
+/// Reads the views of a `cameras.json` written by [`write_cameras_json`], in file order.
+pub fn read_cameras_json(path: &Path) -> Result<Vec<ViewRecord>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let doc: CamerasIn = serde_json::from_str(&text)
+        .map_err(|e| Error::parse(path, Some(e.line()), e.to_string()))?;
+    doc.views
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| v.into_record(i).map_err(|m| Error::parse(path, None, m)))
+        .collect()
+}
