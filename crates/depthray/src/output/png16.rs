@@ -37,9 +37,9 @@ impl PngEncoding {
     }
 }
 
-/// Chooses `(scale, offset)` for `depth`: fitted to its finite range, or `fixed_scale` with
-/// offset 0.
-fn choose_scale(depth: &[f32], fixed_scale: Option<f64>) -> Result<(f64, f64)> {
+/// Chooses `(scale, offset)` for a view with finite depth range `range`: fitted to it, or
+/// `fixed_scale` with offset 0.
+fn choose_scale(range: Option<(f32, f32)>, fixed_scale: Option<f64>) -> Result<(f64, f64)> {
     if let Some(s) = fixed_scale {
         if !(s.is_finite() && s > 0.0) {
             return Err(Error::arg(format!(
@@ -48,12 +48,7 @@ fn choose_scale(depth: &[f32], fixed_scale: Option<f64>) -> Result<(f64, f64)> {
         }
         return Ok((s, 0.0));
     }
-    let mut range: Option<(f64, f64)> = None;
-    for &d in depth.iter().filter(|d| d.is_finite()) {
-        let d = d as f64;
-        range = Some(range.map_or((d, d), |(lo, hi)| (lo.min(d), hi.max(d))));
-    }
-    Ok(match range {
+    Ok(match range.map(|(lo, hi)| (lo as f64, hi as f64)) {
         None => (1.0, 0.0),
         Some((lo, hi)) if hi == lo => (1.0, lo - 1.0),
         Some((lo, hi)) => {
@@ -63,11 +58,15 @@ fn choose_scale(depth: &[f32], fixed_scale: Option<f64>) -> Result<(f64, f64)> {
     })
 }
 
-/// Encodes `depth` into 16-bit values (row-major, as given) and the encoding that decodes them.
-pub fn encode_png16(depth: &[f32], fixed_scale: Option<f64>) -> Result<(Vec<u16>, PngEncoding)> {
-    let (scale, offset) = choose_scale(depth, fixed_scale)?;
+/// Encodes `image`'s depth into 16-bit values (row-major) and the encoding that decodes them.
+pub fn encode_png16(
+    image: &DepthImage,
+    fixed_scale: Option<f64>,
+) -> Result<(Vec<u16>, PngEncoding)> {
+    let (scale, offset) = choose_scale(image.depth_range(), fixed_scale)?;
     let mut clamped = 0u64;
-    let values = depth
+    let values = image
+        .depth
         .iter()
         .map(|&d| {
             if !d.is_finite() {
@@ -103,7 +102,7 @@ pub fn write_png16(
     image: &DepthImage,
     fixed_scale: Option<f64>,
 ) -> Result<PngEncoding> {
-    let (values, enc) = encode_png16(&image.depth, fixed_scale)?;
+    let (values, enc) = encode_png16(image, fixed_scale)?;
     let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
     write_atomic(path, |w| {
         let mut e = png::Encoder::new(w, image.width, image.height);
@@ -131,10 +130,17 @@ pub fn write_png16(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::DepthKind;
+
+    fn encode(depth: &[f32], fixed_scale: Option<f64>) -> Result<(Vec<u16>, PngEncoding)> {
+        let mut im = DepthImage::empty(depth.len() as u32, 1, DepthKind::Z);
+        im.depth.copy_from_slice(depth);
+        encode_png16(&im, fixed_scale)
+    }
 
     #[test]
     fn fitted_range_maps_ends_to_1_and_65535() {
-        let (v, e) = encode_png16(&[2.0, 3.0, f32::INFINITY, 2.5], None).unwrap();
+        let (v, e) = encode(&[2.0, 3.0, f32::INFINITY, 2.5], None).unwrap();
         assert_eq!(v, vec![1, 65535, 0, 32768]);
         assert_eq!(e.clamped, 0);
         assert!((e.decode(1).unwrap() - 2.0).abs() < 1e-12);
@@ -144,18 +150,18 @@ mod tests {
 
     #[test]
     fn flat_and_empty_views() {
-        let (v, e) = encode_png16(&[4.0, 4.0], None).unwrap();
+        let (v, e) = encode(&[4.0, 4.0], None).unwrap();
         assert_eq!((v, e.scale, e.offset), (vec![1, 1], 1.0, 3.0));
-        let (v, e) = encode_png16(&[f32::INFINITY], None).unwrap();
+        let (v, e) = encode(&[f32::INFINITY], None).unwrap();
         assert_eq!((v, e.scale, e.offset), (vec![0], 1.0, 0.0));
     }
 
     #[test]
     fn fixed_scale_clamps_and_counts() {
-        let (v, e) = encode_png16(&[0.0001, 1.5, 70.0, f32::INFINITY], Some(1000.0)).unwrap();
+        let (v, e) = encode(&[0.0001, 1.5, 70.0, f32::INFINITY], Some(1000.0)).unwrap();
         assert_eq!(v, vec![1, 1500, 65535, 0]);
         assert_eq!((e.offset, e.clamped), (0.0, 2));
-        assert!(encode_png16(&[1.0], Some(0.0)).is_err());
-        assert!(encode_png16(&[1.0], Some(f64::NAN)).is_err());
+        assert!(encode(&[1.0], Some(0.0)).is_err());
+        assert!(encode(&[1.0], Some(f64::NAN)).is_err());
     }
 }
