@@ -41,6 +41,22 @@ fn temp_path(dir: &Path, file_name: &str) -> PathBuf {
     dir.join(format!(".{file_name}.tmp-{}-{n}", std::process::id()))
 }
 
+/// Creates a new temp file beside the target. `create_new` never reuses an existing file; on a
+/// name clash (another host on a shared filesystem, or a container, with the same pid, or a
+/// stale file of a killed process) the next counter value is tried.
+fn create_temp(dir: &Path, file_name: &str) -> io::Result<(PathBuf, File)> {
+    let mut last_err = None;
+    for _ in 0..64 {
+        let tmp = temp_path(dir, file_name);
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_err = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last_err.expect("at least one attempt was made"))
+}
+
 /// Writes `path` atomically: `write` fills a buffered temp file in the same directory, which is
 /// then flushed, `sync_all`ed and renamed over `path`.
 ///
@@ -68,11 +84,7 @@ where
             ),
         ));
     }
-    let tmp = temp_path(dir, file_name);
-    let file = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
+    let (tmp, file) = create_temp(dir, file_name)
         .map_err(|e| Error::output(path, format!("cannot create temporary file: {e}")))?;
     let mut guard = TempGuard {
         path: Some(tmp.clone()),
@@ -103,11 +115,6 @@ fn sync_dir(dir: &Path) {
     let _ = dir;
 }
 
-/// Writes `bytes` to `path` atomically (see [`write_atomic`]).
-pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic(path, |w| w.write_all(bytes))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,5 +126,21 @@ mod tests {
         assert_ne!(a, b);
         let name = a.file_name().unwrap().to_str().unwrap();
         assert!(name.starts_with(".x.npy.tmp-"), "{name}");
+    }
+
+    #[test]
+    fn temp_name_clash_tries_the_next_name() {
+        let dir =
+            std::env::temp_dir().join(format!("depthray-atomic-clash-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        // Occupy the next few names this process would pick, as a stale file would.
+        let next = TEMP_COUNTER.load(Ordering::Relaxed);
+        for n in next..next + 3 {
+            File::create(dir.join(format!(".c.tmp-{}-{n}", std::process::id()))).unwrap();
+        }
+        let path = dir.join("c");
+        write_atomic(&path, |w| w.write_all(b"ok")).unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"ok");
+        fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -12,7 +12,7 @@ pub mod png16;
 pub mod preview;
 pub mod view;
 
-pub use atomic::{write_atomic, write_bytes_atomic};
+pub use atomic::write_atomic;
 pub use cameras::{read_cameras_json, write_cameras_json, ViewFiles, ViewRecord};
 pub use exr::write_exr;
 pub use npy::{
