@@ -6,8 +6,10 @@ use std::sync::Arc;
 
 use depthray::camera::{Camera as CoreCamera, Intrinsics, Pose, Projection};
 use depthray::geom::DVec3;
+use depthray::job::{render_mesh_to_dir, RenderJob};
+use depthray::output::OutputFormat;
 use depthray::views::{UpAxis, ViewPreset};
-use depthray::{DepthKind, Error, Method, RenderOptions, Scene as CoreScene};
+use depthray::{DepthImage, DepthKind, Error, Method, RenderOptions, Scene as CoreScene};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyArrayMethods};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -367,6 +369,92 @@ impl Scene {
     }
 }
 
+/// Renders every view of a preset for `mesh` and writes the files and `cameras.json` into
+/// `out_dir` (see `depthray::job`); returns a summary dict.
+#[pyfunction]
+#[pyo3(signature = (mesh, out_dir, *, views="front", width=256, height=256, method="enhanced",
+                    depth="z", projection="perspective", fov_y_degrees=40.0, up="y",
+                    formats="npy", png_scale=None, triangle_ids=false, stack=false, threads=0,
+                    stats=false))]
+#[allow(clippy::too_many_arguments)]
+fn render_to_dir<'py>(
+    py: Python<'py>,
+    mesh: &Mesh,
+    out_dir: PathBuf,
+    views: &str,
+    width: u32,
+    height: u32,
+    method: &str,
+    depth: &str,
+    projection: &str,
+    fov_y_degrees: f64,
+    up: &str,
+    formats: &str,
+    png_scale: Option<f64>,
+    triangle_ids: bool,
+    stack: bool,
+    threads: usize,
+    stats: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let job = RenderJob {
+        views: ViewPreset::parse(views).map_err(err)?,
+        width,
+        height,
+        projection: Projection::parse(projection).map_err(err)?,
+        fov_y_degrees,
+        up: UpAxis::parse(up).map_err(err)?,
+        method: Method::parse(method).map_err(err)?,
+        depth: DepthKind::parse(depth).map_err(err)?,
+        formats: OutputFormat::parse(formats).map_err(err)?,
+        png_scale,
+        triangle_ids,
+        stack,
+        stats,
+    };
+    let mesh = mesh.0.clone();
+    let s = py
+        .detach(|| depthray::methods::with_threads(threads, || render_mesh_to_dir(mesh, &out_dir, &job)))
+        .map_err(err)?
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("views", s.records.len())?;
+    d.set_item("names", s.records.iter().map(|r| r.name.clone()).collect::<Vec<_>>())?;
+    d.set_item("width", width)?;
+    d.set_item("height", height)?;
+    d.set_item("build_s", s.build_s)?;
+    d.set_item("render_s", s.render_s)?;
+    d.set_item("write_s", s.write_s)?;
+    d.set_item("stats", stats_dict(py, &s.stats)?)?;
+    Ok(d)
+}
+
+/// Writes one depth array (H, W) float32 (inf = miss) as `format` (npy, png16, exr, preview)
+/// with the core's writers; returns `(scale, offset)` for png16, else `None`.
+#[pyfunction]
+#[pyo3(signature = (path, depth, format, png_scale=None))]
+fn write_image(
+    py: Python<'_>,
+    path: PathBuf,
+    depth: PyArrayLike2<'_, f32, AllowTypeChange>,
+    format: &str,
+    png_scale: Option<f64>,
+) -> PyResult<Option<(f64, f64)>> {
+    let a = depth.as_array();
+    let (h, w) = (a.nrows() as u32, a.ncols() as u32);
+    let values: Vec<f32> = a.iter().copied().collect();
+    let ids = values.iter().map(|d| if d.is_finite() { 0 } else { -1 }).collect();
+    let image = DepthImage { width: w, height: h, kind: DepthKind::Z, depth: values, triangle_id: ids };
+    let format = OutputFormat::from_name(format).map_err(err)?;
+    py.detach(|| match format {
+        OutputFormat::Npy => depthray::output::write_depth_npy(&path, &image).map(|_| None),
+        OutputFormat::Png16 => depthray::output::write_png16(&path, &image, png_scale)
+            .map(|e| Some((e.scale, e.offset))),
+        OutputFormat::Exr => depthray::output::write_exr(&path, &image).map(|_| None),
+        OutputFormat::Preview => depthray::output::write_preview(&path, &image).map(|_| None),
+    })
+    .map_err(err)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Mesh>()?;
@@ -374,6 +462,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scene>()?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(view_cameras, m)?)?;
+    m.add_function(wrap_pyfunction!(render_to_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(write_image, m)?)?;
+    m.add("FORMATS", OutputFormat::ALL.iter().map(|f| f.name()).collect::<Vec<_>>())?;
     m.add(
         "METHODS",
         Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),

@@ -31,6 +31,7 @@ pub mod geom;
 pub mod image;
 pub mod intersect;
 pub mod io;
+pub mod job;
 pub mod mesh;
 pub mod methods;
 pub mod output;

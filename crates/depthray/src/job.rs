@@ -1,0 +1,121 @@
+//! One mesh, every view of a preset, written to a directory: the unit of work of the command
+//! line's `render` and of batch jobs.
+//!
+//! Layout of the output directory: `STEM.npy` / `STEM.png` / `STEM.exr` / `STEM_preview.png`
+//! (and `STEM_ids.npy`) per view, named by the view (`front`, `view_000`, ...); optionally
+//! `depth.npy`, all views stacked `(V, H, W)`; and `cameras.json` last, so that its presence
+//! means the directory is complete. Every file is written atomically.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::camera::Projection;
+use crate::error::{Error, Result};
+use crate::image::{DepthImage, DepthKind};
+use crate::mesh::Mesh;
+use crate::methods::{Method, RenderOptions, Scene};
+use crate::output::{write_cameras_json, write_depth_stack_npy, write_view, OutputFormat, ViewRecord};
+use crate::stats::Stats;
+use crate::views::{UpAxis, ViewPreset};
+
+/// File name of the stacked `(V, H, W)` depth array.
+pub const STACK_FILE: &str = "depth.npy";
+/// File name of the per-directory camera records.
+pub const CAMERAS_FILE: &str = "cameras.json";
+
+/// What to render and write for one mesh.
+#[derive(Clone, Debug)]
+pub struct RenderJob {
+    pub views: ViewPreset,
+    pub width: u32,
+    pub height: u32,
+    pub projection: Projection,
+    pub fov_y_degrees: f64,
+    pub up: UpAxis,
+    pub method: Method,
+    pub depth: DepthKind,
+    pub formats: Vec<OutputFormat>,
+    /// Fixed png16 scale; `None` fits each view's depth range.
+    pub png_scale: Option<f64>,
+    pub triangle_ids: bool,
+    /// Also write all views stacked into [`STACK_FILE`].
+    pub stack: bool,
+    pub stats: bool,
+}
+
+impl Default for RenderJob {
+    fn default() -> Self {
+        RenderJob {
+            views: ViewPreset::Front,
+            width: 256,
+            height: 256,
+            projection: Projection::Perspective,
+            fov_y_degrees: 40.0,
+            up: UpAxis::Y,
+            method: Method::Enhanced,
+            depth: DepthKind::Z,
+            formats: vec![OutputFormat::Npy],
+            png_scale: None,
+            triangle_ids: false,
+            stack: false,
+            stats: false,
+        }
+    }
+}
+
+/// What a job did.
+#[derive(Clone, Debug)]
+pub struct JobSummary {
+    pub records: Vec<ViewRecord>,
+    /// Sum over the views.
+    pub stats: Stats,
+    /// Seconds to prepare the method for the mesh (once).
+    pub build_s: f64,
+    /// Seconds to render every view (without writing).
+    pub render_s: f64,
+    /// Seconds to write every file.
+    pub write_s: f64,
+}
+
+/// Renders every view of `job` for `mesh` and writes the files into `out_dir` (created if
+/// needed). The method is prepared once for all views.
+pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> Result<JobSummary> {
+    let cameras =
+        job.views.cameras_up(&mesh, job.width, job.height, job.projection, job.fov_y_degrees, job.up)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    let scene = Scene::new(mesh, job.method)?;
+    let opts = RenderOptions { depth: job.depth, stats: job.stats, row_stride: 1 };
+    let (mut stats, mut render_s, mut write_s) = (Stats::default(), 0.0, 0.0);
+    let mut records = Vec::with_capacity(cameras.len());
+    let mut images: Vec<DepthImage> = Vec::new();
+    for view in &cameras {
+        let t0 = Instant::now();
+        let out = scene.render(&view.camera, &opts)?;
+        render_s += t0.elapsed().as_secs_f64();
+        stats += out.stats;
+        let t1 = Instant::now();
+        let rec = write_view(
+            out_dir,
+            &view.name,
+            &out.image,
+            &view.camera,
+            &job.formats,
+            job.png_scale,
+            job.triangle_ids,
+        )?;
+        records.push(rec);
+        write_s += t1.elapsed().as_secs_f64();
+        if job.stack {
+            images.push(out.image);
+        }
+    }
+    let t1 = Instant::now();
+    if job.stack {
+        let refs: Vec<&DepthImage> = images.iter().collect();
+        write_depth_stack_npy(&out_dir.join(STACK_FILE), &refs)?;
+    }
+    write_cameras_json(&out_dir.join(CAMERAS_FILE), &records)?;
+    write_s += t1.elapsed().as_secs_f64();
+    Ok(JobSummary { records, stats, build_s: scene.build_s, render_s, write_s })
+}
