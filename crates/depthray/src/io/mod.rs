@@ -1,8 +1,22 @@
 //! Mesh loaders: OFF, PLY, OBJ, STL, each optionally gzip-compressed. They produce only [`Mesh`].
+//!
+//! The whole file is read into memory (and inflated, for `.gz`), then parsed from the byte
+//! buffer by one module per format. Errors are [`Error::Parse`] naming the file and, for text
+//! formats, the 1-based line; [`Error::Io`] when the file cannot be read. No input makes a loader
+//! panic or allocate more than the data could hold.
 
+mod lex;
+mod obj;
+mod off;
+mod ply;
+mod stl;
+#[cfg(test)]
+pub(crate) mod testutil;
+
+use std::io::Read;
 use std::path::Path;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mesh::Mesh;
 
 /// A supported mesh file format.
@@ -12,6 +26,45 @@ pub enum Format {
     Ply,
     Obj,
     Stl,
+}
+
+impl Format {
+    /// The format named by an extension (without the dot, any case): `off`, `ply`, `obj`, `stl`.
+    pub fn from_extension(ext: &str) -> Option<Format> {
+        match ext.to_ascii_lowercase().as_str() {
+            "off" => Some(Format::Off),
+            "ply" => Some(Format::Ply),
+            "obj" => Some(Format::Obj),
+            "stl" => Some(Format::Stl),
+            _ => None,
+        }
+    }
+
+    /// The format of a file name and whether it ends in `.gz` (`bunny.PLY.gz` -> `(Ply, true)`).
+    pub fn from_path(path: &Path) -> Result<(Format, bool)> {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default();
+        let lower = name.to_ascii_lowercase();
+        let (stem, gz) = match lower.strip_suffix(".gz") {
+            Some(stem) => (stem, true),
+            None => (lower.as_str(), false),
+        };
+        let ext = stem.rsplit_once('.').map(|(_, e)| e).unwrap_or("");
+        match Format::from_extension(ext) {
+            Some(f) => Ok((f, gz)),
+            None => Err(Error::parse(
+                path,
+                None,
+                format!(
+                    "unknown mesh file extension {} (expected .off, .ply, .obj or .stl, optionally \
+                     followed by .gz)",
+                    if ext.is_empty() { "(none)".to_string() } else { format!("'.{ext}'") }
+                ),
+            )),
+        }
+    }
 }
 
 /// What a loader fixed or dropped on the way; never silent.
@@ -39,6 +92,229 @@ pub struct Loaded {
 /// Loads a mesh file; the format comes from the extension (`.off`, `.ply`, `.obj`, `.stl`, each
 /// optionally followed by `.gz`).
 pub fn load(path: &Path) -> Result<Loaded> {
-    let _ = path;
-    unimplemented!("io::load is being written")
+    // Check the name first: an unknown extension is an error even before the file is read.
+    Format::from_path(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    load_bytes(path, &bytes)
+}
+
+/// Loads a mesh from a file's bytes already in memory; `path` gives the format (from its
+/// extension, as in [`load`]) and names the source in error messages. Gzip data is detected by
+/// the `.gz` extension or the `1f 8b` magic bytes.
+pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Loaded> {
+    let (format, gz_ext) = Format::from_path(path)?;
+    let gz_magic = bytes.starts_with(&[0x1f, 0x8b]);
+    let mut report = LoadReport {
+        format: Some(format),
+        gzipped: gz_ext || gz_magic,
+        ..Default::default()
+    };
+    let inflated;
+    let data: &[u8] = if gz_magic {
+        if !gz_ext {
+            report
+                .notes
+                .push("gzip-compressed although the name does not end in .gz".into());
+        }
+        inflated = gunzip(path, bytes)?;
+        &inflated
+    } else if gz_ext {
+        return Err(Error::parse(
+            path,
+            None,
+            "not a gzip file (it does not start with the bytes 1f 8b)",
+        ));
+    } else {
+        bytes
+    };
+    let (positions, triangles) = match format {
+        Format::Off => off::parse(path, data, &mut report)?,
+        Format::Ply => ply::parse(path, data, &mut report)?,
+        Format::Obj => obj::parse(path, data, &mut report)?,
+        Format::Stl => stl::parse(path, data, &mut report)?,
+    };
+    if triangles.is_empty() {
+        let why = if report.faces_dropped > 0 {
+            format!(
+                " (all {} faces have fewer than 3 vertices)",
+                report.faces_dropped
+            )
+        } else {
+            String::new()
+        };
+        return Err(Error::parse(path, None, format!("no triangles{why}")));
+    }
+    Ok(Loaded {
+        mesh: Mesh::new_unchecked(positions, triangles),
+        report,
+    })
+}
+
+/// Largest inflated size accepted, so that a gzip bomb is an error rather than exhausted memory.
+const MAX_INFLATED_BYTES: u64 = 16 << 30;
+
+/// Inflates gzip data (all members) into memory.
+fn gunzip(path: &Path, bytes: &[u8]) -> Result<Vec<u8>> {
+    // The trailer's ISIZE is the inflated size mod 2^32: a good capacity hint, bounded by the
+    // largest ratio deflate can reach (about 1032:1) so that a forged trailer cannot make us
+    // allocate. Without the hint, read_to_end's doubling copies cost ~10% on the Dragon.
+    let hint = bytes
+        .len()
+        .checked_sub(4)
+        .and_then(|at| bytes.get(at..))
+        .and_then(|t| <[u8; 4]>::try_from(t).ok())
+        .map_or(0, u32::from_le_bytes) as usize;
+    let hint = hint.min(bytes.len().saturating_mul(1032)).min(1 << 30);
+    let mut out = Vec::with_capacity(hint);
+    let mut decoder = flate2::read::MultiGzDecoder::new(bytes).take(MAX_INFLATED_BYTES + 1);
+    decoder
+        .read_to_end(&mut out)
+        .map_err(|e| Error::parse(path, None, format!("bad gzip data: {e}")))?;
+    if out.len() as u64 > MAX_INFLATED_BYTES {
+        return Err(Error::parse(
+            path,
+            None,
+            format!("gzip data inflates to more than {MAX_INFLATED_BYTES} bytes"),
+        ));
+    }
+    Ok(out)
+}
+
+/// Vertex positions and triangles as a format module returns them, indices already checked.
+pub(crate) type Parsed = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+/// Appends a polygon's fan triangulation `(0, i, i+1)`, counting in `report` polygons with more
+/// than three corners and faces with fewer (dropped).
+#[inline]
+pub(crate) fn push_polygon(poly: &[u32], triangles: &mut Vec<[u32; 3]>, report: &mut LoadReport) {
+    match poly.len() {
+        0..=2 => report.faces_dropped += 1,
+        3 => triangles.push([poly[0], poly[1], poly[2]]),
+        _ => {
+            report.polygons_triangulated += 1;
+            for w in poly[1..].windows(2) {
+                triangles.push([poly[0], w[0], w[1]]);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testutil::{err_text, write_temp};
+    use super::*;
+    use std::io::Write;
+
+    const TRI_OFF: &str = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+
+    fn gz(data: &[u8]) -> Vec<u8> {
+        let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        e.write_all(data).unwrap();
+        e.finish().unwrap()
+    }
+
+    #[test]
+    fn format_from_extension_any_case() {
+        assert_eq!(
+            Format::from_path(Path::new("a/b.PLY")).unwrap(),
+            (Format::Ply, false)
+        );
+        assert_eq!(
+            Format::from_path(Path::new("b.Obj.GZ")).unwrap(),
+            (Format::Obj, true)
+        );
+        assert_eq!(
+            Format::from_path(Path::new("x.off")).unwrap(),
+            (Format::Off, false)
+        );
+        assert_eq!(
+            Format::from_path(Path::new("x.stl.gz")).unwrap(),
+            (Format::Stl, true)
+        );
+        let e = Format::from_path(Path::new("mesh.xyz"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("mesh.xyz") && e.contains("unknown mesh file extension '.xyz'"),
+            "{e}"
+        );
+        let e = Format::from_path(Path::new("mesh.gz"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("(none)"), "{e}");
+        assert!(load(Path::new("/nonexistent/x.mesh"))
+            .unwrap_err()
+            .to_string()
+            .contains("unknown"));
+    }
+
+    #[test]
+    fn missing_file_is_io_error() {
+        let e = load(Path::new("/nonexistent/dir/x.off")).unwrap_err();
+        assert!(matches!(e, Error::Io { .. }), "{e:?}");
+        assert!(e.to_string().contains("/nonexistent/dir/x.off"));
+    }
+
+    #[test]
+    fn gzip_by_extension_and_by_magic() {
+        let p = write_temp("tri.off.gz", &gz(TRI_OFF.as_bytes()));
+        let l = load(&p).unwrap();
+        assert!(l.report.gzipped);
+        assert_eq!(l.mesh.num_triangles(), 1);
+        // Compressed but not named .gz: detected from the magic bytes, and noted.
+        let p = write_temp("tri_magic.off", &gz(TRI_OFF.as_bytes()));
+        let l = load(&p).unwrap();
+        assert!(l.report.gzipped && !l.report.notes.is_empty());
+        // Two concatenated gzip members are one stream.
+        let mut two = gz(&TRI_OFF.as_bytes()[..10]);
+        two.extend(gz(&TRI_OFF.as_bytes()[10..]));
+        assert_eq!(
+            load(&write_temp("two.off.gz", &two))
+                .unwrap()
+                .mesh
+                .num_triangles(),
+            1
+        );
+    }
+
+    #[test]
+    fn bad_gzip_is_an_error() {
+        let p = write_temp("plain.off.gz", TRI_OFF.as_bytes());
+        let e = err_text(&p);
+        assert!(
+            e.contains("plain.off.gz") && e.contains("not a gzip file"),
+            "{e}"
+        );
+        let mut cut = gz(TRI_OFF.as_bytes());
+        cut.truncate(cut.len() / 2);
+        let e = err_text(&write_temp("cut.off.gz", &cut));
+        assert!(
+            e.contains("cut.off.gz") && e.contains("bad gzip data"),
+            "{e}"
+        );
+        let mut corrupt = gz(TRI_OFF.as_bytes());
+        for b in corrupt.iter_mut().skip(10).take(8) {
+            *b ^= 0x5a;
+        }
+        let e = err_text(&write_temp("corrupt.off.gz", &corrupt));
+        assert!(e.contains("corrupt.off.gz"), "{e}");
+    }
+
+    #[test]
+    fn fan_triangulation() {
+        let mut r = LoadReport::default();
+        let mut t = Vec::new();
+        push_polygon(&[0, 1, 2, 3, 4], &mut t, &mut r);
+        push_polygon(&[0, 1], &mut t, &mut r);
+        push_polygon(&[5, 6, 7], &mut t, &mut r);
+        assert_eq!(t, vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [5, 6, 7]]);
+        assert_eq!((r.polygons_triangulated, r.faces_dropped), (1, 1));
+    }
+
+    #[test]
+    fn load_bytes_matches_load() {
+        let l = load_bytes(Path::new("mem.off"), TRI_OFF.as_bytes()).unwrap();
+        assert_eq!(l.mesh.positions().len(), 3);
+        assert_eq!(l.report.format, Some(Format::Off));
+    }
 }

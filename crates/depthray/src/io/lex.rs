@@ -1,0 +1,415 @@
+//! Shared byte-level tokenizer and number parsers for the text formats (OFF, PLY ascii, OBJ, STL ascii).
+//!
+//! Everything works on borrowed slices of the whole file: no allocation per line or per token.
+//! Line numbers are 1-based and count `\n` only (`\r` is whitespace, so CRLF files work).
+
+/// A cursor over a text buffer that hands out whitespace-separated tokens and tracks the line.
+pub(crate) struct Lexer<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    /// 1-based line number of the byte at `pos`.
+    line: usize,
+    /// `#` starts a comment that runs to the end of the line (OFF, OBJ).
+    hash_comments: bool,
+    /// A `\` right before the end of a line joins it to the next line (OBJ).
+    continuation: bool,
+}
+
+#[inline(always)]
+fn is_inline_ws(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\r' | 0x0b | 0x0c)
+}
+
+impl<'a> Lexer<'a> {
+    pub(crate) fn new(buf: &'a [u8]) -> Self {
+        // A UTF-8 byte-order mark is not part of the first token.
+        let pos = if buf.starts_with(&[0xef, 0xbb, 0xbf]) {
+            3
+        } else {
+            0
+        };
+        Lexer {
+            buf,
+            pos,
+            line: 1,
+            hash_comments: false,
+            continuation: false,
+        }
+    }
+
+    /// Starts at byte `pos` (which must be at the start of line `line`).
+    pub(crate) fn at(buf: &'a [u8], pos: usize, line: usize) -> Self {
+        Lexer {
+            buf,
+            pos: pos.min(buf.len()),
+            line,
+            hash_comments: false,
+            continuation: false,
+        }
+    }
+
+    pub(crate) fn with_hash_comments(mut self) -> Self {
+        self.hash_comments = true;
+        self
+    }
+
+    pub(crate) fn with_continuation(mut self) -> Self {
+        self.continuation = true;
+        self
+    }
+
+    /// 1-based line of the next unread byte (the line of the token just returned, since
+    /// tokens never contain a newline).
+    #[inline]
+    pub(crate) fn line(&self) -> usize {
+        self.line
+    }
+
+    /// Bytes not yet consumed.
+    #[inline]
+    pub(crate) fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+
+    /// Skips spaces, tabs, `\r`, comments (to the end of the line, newline not consumed) and,
+    /// with `continuation`, `\`-newline pairs. Stops at `\n` or a token.
+    #[inline]
+    fn skip_inline(&mut self) {
+        while let Some(&b) = self.buf.get(self.pos) {
+            if is_inline_ws(b) {
+                self.pos += 1;
+            } else if b == b'#' && self.hash_comments {
+                while self.pos < self.buf.len() && self.buf[self.pos] != b'\n' {
+                    self.pos += 1;
+                }
+                return;
+            } else if b == b'\\' && self.continuation && self.continues_at(self.pos) {
+                self.skip_continuation();
+            } else {
+                return;
+            }
+        }
+    }
+
+    /// Whether the `\` at `at` is followed only by inline whitespace and then a newline.
+    fn continues_at(&self, at: usize) -> bool {
+        let mut i = at + 1;
+        while let Some(&b) = self.buf.get(i) {
+            if b == b'\n' {
+                return true;
+            }
+            if !is_inline_ws(b) {
+                return false;
+            }
+            i += 1;
+        }
+        false
+    }
+
+    fn skip_continuation(&mut self) {
+        while self.pos < self.buf.len() && self.buf[self.pos] != b'\n' {
+            self.pos += 1;
+        }
+        if self.pos < self.buf.len() {
+            self.pos += 1;
+            self.line += 1;
+        }
+    }
+
+    /// The next token on the current line, or `None` at the end of the line or file (the
+    /// newline is not consumed).
+    #[inline]
+    pub(crate) fn token(&mut self) -> Option<&'a [u8]> {
+        self.skip_inline();
+        let start = self.pos;
+        while let Some(&b) = self.buf.get(self.pos) {
+            if is_inline_ws(b) || b == b'\n' || (b == b'#' && self.hash_comments) {
+                break;
+            }
+            if b == b'\\' && self.continuation && self.continues_at(self.pos) {
+                break;
+            }
+            self.pos += 1;
+        }
+        if self.pos > start {
+            self.buf.get(start..self.pos)
+        } else {
+            None
+        }
+    }
+
+    /// Skips the rest of the current line, including its newline.
+    #[inline]
+    pub(crate) fn next_line(&mut self) {
+        loop {
+            match self
+                .buf
+                .get(self.pos..)
+                .and_then(|rest| rest.iter().position(|&b| b == b'\n'))
+            {
+                Some(i) => {
+                    let nl = self.pos + i;
+                    // A continued line goes on after its newline.
+                    let continued = self.continuation
+                        && self.buf[self.pos..nl]
+                            .iter()
+                            .rposition(|&b| !is_inline_ws(b))
+                            .is_some_and(|j| self.buf[self.pos + j] == b'\\');
+                    self.pos = nl + 1;
+                    self.line += 1;
+                    if !continued {
+                        return;
+                    }
+                }
+                None => {
+                    self.pos = self.buf.len();
+                    return;
+                }
+            }
+        }
+    }
+
+    /// Whether the rest of the current line holds no token (only whitespace or a comment).
+    #[inline]
+    pub(crate) fn line_is_empty(&mut self) -> bool {
+        self.skip_inline();
+        matches!(self.buf.get(self.pos), None | Some(b'\n'))
+    }
+
+    /// Skips blank and comment-only lines so that the next [`Lexer::token`] returns the first
+    /// token of a non-empty line. Returns `false` at the end of the file.
+    #[inline]
+    pub(crate) fn skip_blank_lines(&mut self) -> bool {
+        loop {
+            self.skip_inline();
+            match self.buf.get(self.pos) {
+                None => return false,
+                Some(b'\n') => {
+                    self.pos += 1;
+                    self.line += 1;
+                }
+                Some(_) => return true,
+            }
+        }
+    }
+
+    /// The next token anywhere, crossing lines; `None` at the end of the file.
+    #[inline]
+    pub(crate) fn token_any(&mut self) -> Option<&'a [u8]> {
+        if self.skip_blank_lines() {
+            self.token()
+        } else {
+            None
+        }
+    }
+
+    /// Byte offset of the start of the current line's remainder (where `next_line` would stop
+    /// looking); used by PLY to find where binary data starts after the header.
+    pub(crate) fn pos(&self) -> usize {
+        self.pos
+    }
+}
+
+/// Why a token is not a usable number.
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) enum NumError {
+    /// Not a decimal number at all (quote the token).
+    NotANumber,
+    /// A number, but NaN or infinite (including `inf`, `nan`, and overflow such as `1e99` in f32).
+    NonFinite,
+}
+
+/// Whether the token starts like a decimal number; rejects `inf`, `nan`, `infinity` spellings
+/// that `str::parse` would accept, so that they are reported as non-finite, not as text.
+#[inline]
+fn float_like(tok: &[u8]) -> bool {
+    let t = match tok.first() {
+        Some(b'+' | b'-') => &tok[1..],
+        _ => tok,
+    };
+    matches!(t.first(), Some(b'0'..=b'9' | b'.'))
+}
+
+#[inline]
+fn is_inf_nan(tok: &[u8]) -> bool {
+    let t = match tok.first() {
+        Some(b'+' | b'-') => &tok[1..],
+        _ => tok,
+    };
+    t.eq_ignore_ascii_case(b"inf")
+        || t.eq_ignore_ascii_case(b"infinity")
+        || t.eq_ignore_ascii_case(b"nan")
+}
+
+/// Parses a decimal float (`-1.5e-3`, `1E+2`, `.5`, `5.`) to the nearest f32, rejecting NaN and
+/// infinities. Uses the standard library's correctly rounded parser on the borrowed slice.
+///
+/// Measured on the Dragon (1.3M coordinates): std's parser is not the bottleneck (see
+/// `io/ply.rs` for the timing), so no hand-written float parser is used.
+#[inline]
+pub(crate) fn parse_f32(tok: &[u8]) -> Result<f32, NumError> {
+    if !float_like(tok) {
+        return Err(if is_inf_nan(tok) {
+            NumError::NonFinite
+        } else {
+            NumError::NotANumber
+        });
+    }
+    let s = std::str::from_utf8(tok).map_err(|_| NumError::NotANumber)?;
+    let v: f32 = s.parse().map_err(|_| NumError::NotANumber)?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(NumError::NonFinite)
+    }
+}
+
+/// Like [`parse_f32`] in double precision (PLY `double` properties), then rounded to f32 by the
+/// caller.
+#[inline]
+pub(crate) fn parse_f64(tok: &[u8]) -> Result<f64, NumError> {
+    if !float_like(tok) {
+        return Err(if is_inf_nan(tok) {
+            NumError::NonFinite
+        } else {
+            NumError::NotANumber
+        });
+    }
+    let s = std::str::from_utf8(tok).map_err(|_| NumError::NotANumber)?;
+    let v: f64 = s.parse().map_err(|_| NumError::NotANumber)?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(NumError::NonFinite)
+    }
+}
+
+/// Parses a decimal integer with an optional sign. `None` for anything else, including overflow
+/// of i64.
+#[inline]
+pub(crate) fn parse_int(tok: &[u8]) -> Option<i64> {
+    let (neg, digits) = match tok.first()? {
+        b'-' => (true, &tok[1..]),
+        b'+' => (false, &tok[1..]),
+        _ => (false, tok),
+    };
+    if digits.is_empty() {
+        return None;
+    }
+    let mut v: i64 = 0;
+    for &b in digits {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_add(d as i64)?;
+    }
+    Some(if neg { -v } else { v })
+}
+
+/// Parses a non-negative decimal count (header counts).
+#[inline]
+pub(crate) fn parse_count(tok: &[u8]) -> Option<u64> {
+    parse_int(tok).and_then(|v| u64::try_from(v).ok())
+}
+
+/// A token quoted for an error message: lossy UTF-8, escaped, cut to 40 characters.
+pub(crate) fn quote(tok: &[u8]) -> String {
+    let s = String::from_utf8_lossy(tok);
+    let mut out = String::from("'");
+    for (i, c) in s.chars().enumerate() {
+        if i == 40 {
+            out.push_str("...");
+            break;
+        }
+        out.extend(c.escape_debug());
+    }
+    out.push('\'');
+    out
+}
+
+/// Capacity to reserve for `claimed` items when each needs at least `min_bytes` of the
+/// `remaining` bytes: never more than the data could hold, so a lying header cannot make us
+/// allocate.
+#[inline]
+pub(crate) fn bounded_capacity(claimed: u64, remaining: usize, min_bytes: usize) -> usize {
+    let max_possible = (remaining / min_bytes.max(1)) as u64;
+    claimed.min(max_possible) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_round_trip_and_reject_non_finite() {
+        for s in [
+            "-1.5e-3",
+            "1E+2",
+            ".5",
+            "5.",
+            "0",
+            "-0",
+            "+3.25",
+            "1e-45",
+            "3.4028235e38",
+            "0.1",
+        ] {
+            let want: f32 = s.parse().unwrap();
+            assert_eq!(
+                parse_f32(s.as_bytes()).unwrap().to_bits(),
+                want.to_bits(),
+                "{s}"
+            );
+        }
+        for s in ["inf", "-inf", "nan", "NaN", "infinity", "1e39", "-1e400"] {
+            assert_eq!(parse_f32(s.as_bytes()), Err(NumError::NonFinite), "{s}");
+        }
+        for s in [
+            "abc", "", "-", ".", "1.2.3", "e5", "1,5", "0x10", "\u{fffd}",
+        ] {
+            assert_eq!(parse_f32(s.as_bytes()), Err(NumError::NotANumber), "{s}");
+        }
+        assert_eq!(parse_f64(b"1e39"), Ok(1e39));
+        assert_eq!(parse_f64(b"nan"), Err(NumError::NonFinite));
+    }
+
+    #[test]
+    fn ints() {
+        assert_eq!(parse_int(b"42"), Some(42));
+        assert_eq!(parse_int(b"-7"), Some(-7));
+        assert_eq!(parse_int(b"+7"), Some(7));
+        assert_eq!(parse_int(b"1.0"), None);
+        assert_eq!(parse_int(b"-"), None);
+        assert_eq!(parse_int(b"99999999999999999999999"), None);
+        assert_eq!(parse_count(b"-1"), None);
+    }
+
+    #[test]
+    fn tokens_lines_comments_continuation() {
+        let text = b"a b # c\n\n  # only comment\r\nd\\\n e\r\nf";
+        let mut lx = Lexer::new(text).with_hash_comments().with_continuation();
+        assert_eq!(lx.token(), Some(&b"a"[..]));
+        assert_eq!(lx.token(), Some(&b"b"[..]));
+        assert_eq!(lx.token(), None);
+        lx.next_line();
+        assert!(lx.skip_blank_lines());
+        assert_eq!(lx.line(), 4);
+        assert_eq!(lx.token(), Some(&b"d"[..]));
+        assert_eq!(lx.token(), Some(&b"e"[..]));
+        assert_eq!(lx.line(), 5);
+        assert_eq!(lx.token(), None);
+        lx.next_line();
+        assert_eq!(lx.token_any(), Some(&b"f"[..]));
+        assert_eq!(lx.line(), 6);
+        assert_eq!(lx.token_any(), None);
+    }
+
+    #[test]
+    fn quoting_and_capacity() {
+        assert_eq!(quote(b"ab\x01"), "'ab\\u{1}'");
+        assert!(quote(&[b'x'; 100]).ends_with("...'"));
+        assert_eq!(bounded_capacity(1 << 31, 100, 6), 16);
+        assert_eq!(bounded_capacity(3, 100, 6), 3);
+    }
+}
