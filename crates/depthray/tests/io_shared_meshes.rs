@@ -148,3 +148,30 @@ fn watertight_meshes_are_watertight() {
         .info();
     assert_eq!(abc.nonmanifold_edges, 257);
 }
+
+/// Where the Dragon's load time goes: reading, inflating, parsing (printed, never asserted).
+#[test]
+fn dragon_time_breakdown() {
+    use std::io::Read;
+    let Some(dir) = meshes_dir() else { return };
+    let t = Instant::now();
+    let gz = std::fs::read(dir.join("dragon_vrip.ply.gz")).unwrap();
+    let read = t.elapsed();
+    let t = Instant::now();
+    let mut ply = Vec::new();
+    flate2::read::MultiGzDecoder::new(&gz[..])
+        .read_to_end(&mut ply)
+        .unwrap();
+    let inflate = t.elapsed();
+    let t = Instant::now();
+    let l = depthray::io::load_bytes(std::path::Path::new("dragon_vrip.ply"), &ply).unwrap();
+    let parse = t.elapsed();
+    assert_eq!(l.mesh.num_triangles(), 871_414);
+    println!(
+        "dragon: read {:.1} ms, inflate {:.1} ms ({} MB), parse {:.1} ms",
+        read.as_secs_f64() * 1e3,
+        inflate.as_secs_f64() * 1e3,
+        ply.len() / 1_000_000,
+        parse.as_secs_f64() * 1e3
+    );
+}
