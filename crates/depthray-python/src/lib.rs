@@ -413,12 +413,17 @@ fn render_to_dir<'py>(
     };
     let mesh = mesh.0.clone();
     let s = py
-        .detach(|| depthray::methods::with_threads(threads, || render_mesh_to_dir(mesh, &out_dir, &job)))
+        .detach(|| {
+            depthray::methods::with_threads(threads, || render_mesh_to_dir(mesh, &out_dir, &job))
+        })
         .map_err(err)?
         .map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("views", s.records.len())?;
-    d.set_item("names", s.records.iter().map(|r| r.name.clone()).collect::<Vec<_>>())?;
+    d.set_item(
+        "names",
+        s.records.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
+    )?;
     d.set_item("width", width)?;
     d.set_item("height", height)?;
     d.set_item("build_s", s.build_s)?;
@@ -442,8 +447,17 @@ fn write_image(
     let a = depth.as_array();
     let (h, w) = (a.nrows() as u32, a.ncols() as u32);
     let values: Vec<f32> = a.iter().copied().collect();
-    let ids = values.iter().map(|d| if d.is_finite() { 0 } else { -1 }).collect();
-    let image = DepthImage { width: w, height: h, kind: DepthKind::Z, depth: values, triangle_id: ids };
+    let ids = values
+        .iter()
+        .map(|d| if d.is_finite() { 0 } else { -1 })
+        .collect();
+    let image = DepthImage {
+        width: w,
+        height: h,
+        kind: DepthKind::Z,
+        depth: values,
+        triangle_id: ids,
+    };
     let format = OutputFormat::from_name(format).map_err(err)?;
     py.detach(|| match format {
         OutputFormat::Npy => depthray::output::write_depth_npy(&path, &image).map(|_| None),
@@ -464,7 +478,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(view_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(render_to_dir, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;
-    m.add("FORMATS", OutputFormat::ALL.iter().map(|f| f.name()).collect::<Vec<_>>())?;
+    m.add(
+        "FORMATS",
+        OutputFormat::ALL
+            .iter()
+            .map(|f| f.name())
+            .collect::<Vec<_>>(),
+    )?;
     m.add(
         "METHODS",
         Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),

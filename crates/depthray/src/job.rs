@@ -15,7 +15,9 @@ use crate::error::{Error, Result};
 use crate::image::{DepthImage, DepthKind};
 use crate::mesh::Mesh;
 use crate::methods::{Method, RenderOptions, Scene};
-use crate::output::{write_cameras_json, write_depth_stack_npy, write_view, OutputFormat, ViewRecord};
+use crate::output::{
+    write_cameras_json, write_depth_stack_npy, write_view, OutputFormat, ViewRecord,
+};
 use crate::stats::Stats;
 use crate::views::{UpAxis, ViewPreset};
 
@@ -81,11 +83,21 @@ pub struct JobSummary {
 /// Renders every view of `job` for `mesh` and writes the files into `out_dir` (created if
 /// needed). The method is prepared once for all views.
 pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> Result<JobSummary> {
-    let cameras =
-        job.views.cameras_up(&mesh, job.width, job.height, job.projection, job.fov_y_degrees, job.up)?;
+    let cameras = job.views.cameras_up(
+        &mesh,
+        job.width,
+        job.height,
+        job.projection,
+        job.fov_y_degrees,
+        job.up,
+    )?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let scene = Scene::new(mesh, job.method)?;
-    let opts = RenderOptions { depth: job.depth, stats: job.stats, row_stride: 1 };
+    let opts = RenderOptions {
+        depth: job.depth,
+        stats: job.stats,
+        row_stride: 1,
+    };
     let (mut stats, mut render_s, mut write_s) = (Stats::default(), 0.0, 0.0);
     let mut records = Vec::with_capacity(cameras.len());
     let mut images: Vec<DepthImage> = Vec::new();
@@ -117,5 +129,11 @@ pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> R
     }
     write_cameras_json(&out_dir.join(CAMERAS_FILE), &records)?;
     write_s += t1.elapsed().as_secs_f64();
-    Ok(JobSummary { records, stats, build_s: scene.build_s, render_s, write_s })
+    Ok(JobSummary {
+        records,
+        stats,
+        build_s: scene.build_s,
+        render_s,
+        write_s,
+    })
 }
