@@ -98,17 +98,19 @@ impl PreparedRay {
     /// zero direction never hits (its `sz` is infinite and every `t` is NaN or infinite).
     #[inline(always)]
     pub fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<f32> {
-        let a = p0 - self.origin;
-        let b = p1 - self.origin;
-        let c = p2 - self.origin;
+        // Index arrays rather than `Vec3::axis` (a match per access): this loop is the
+        // innermost of `naive`, and the branches of the match made it about twice as slow.
+        let a = (p0 - self.origin).to_array();
+        let b = (p1 - self.origin).to_array();
+        let c = (p2 - self.origin).to_array();
         let (kx, ky, kz) = (self.kx, self.ky, self.kz);
-        let (az, bz, cz) = (a.axis(kz), b.axis(kz), c.axis(kz));
-        let ax = a.axis(kx) - self.sx * az;
-        let ay = a.axis(ky) - self.sy * az;
-        let bx = b.axis(kx) - self.sx * bz;
-        let by = b.axis(ky) - self.sy * bz;
-        let cx = c.axis(kx) - self.sx * cz;
-        let cy = c.axis(ky) - self.sy * cz;
+        let (az, bz, cz) = (a[kz], b[kz], c[kz]);
+        let ax = a[kx] - self.sx * az;
+        let ay = a[ky] - self.sy * az;
+        let bx = b[kx] - self.sx * bz;
+        let by = b[ky] - self.sy * bz;
+        let cx = c[kx] - self.sx * cz;
+        let cy = c[ky] - self.sy * cz;
 
         let mut u = cx * by - cy * bx;
         let mut v = ax * cy - ay * cx;
@@ -137,6 +139,125 @@ impl PreparedRay {
         } else {
             None
         }
+    }
+}
+
+/// Triangles as structure of arrays (`p[corner][axis][triangle]`), for testing one ray against
+/// many triangles in index order: the layout of `naive`.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleSoa {
+    p: [[Vec<f32>; 3]; 3],
+}
+
+/// Lanes of [`PreparedRay::nearest_soa`]: wide enough for AVX-512 after auto-vectorisation.
+const SOA_LANES: usize = 16;
+
+impl TriangleSoa {
+    pub fn new(corners: impl Iterator<Item = [Vec3; 3]>) -> TriangleSoa {
+        let mut s = TriangleSoa::default();
+        for tri in corners {
+            for (c, p) in tri.iter().enumerate() {
+                for (k, v) in p.to_array().into_iter().enumerate() {
+                    s.p[c][k].push(v);
+                }
+            }
+        }
+        s
+    }
+
+    pub fn len(&self) -> usize {
+        self.p[0][0].len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn corners(&self, i: usize) -> [Vec3; 3] {
+        let p = &self.p;
+        [0, 1, 2].map(|c| Vec3::new(p[c][0][i], p[c][1][i], p[c][2][i]))
+    }
+}
+
+impl PreparedRay {
+    /// The nearest hit among all triangles of `tris` (index order, shared tie rule), exactly as
+    /// calling [`PreparedRay::intersect`] on each: the same operations in the same order, only
+    /// laid out so the compiler evaluates 16 triangles at once (with the SIMD level of
+    /// [`crate::simd::level`]). A block in which some edge function rounds to zero is redone one
+    /// triangle at a time (it needs the f64 fallback).
+    pub fn nearest_soa(&self, tris: &TriangleSoa) -> Hit {
+        nearest_soa_dispatch(self, tris)
+    }
+}
+
+crate::simd_dispatch! {
+    fn nearest_soa_dispatch(ray: &PreparedRay, tris: &TriangleSoa) -> Hit {
+        ray.nearest_soa_lanes(tris)
+    }
+}
+
+impl PreparedRay {
+    #[inline(always)]
+    fn nearest_soa_lanes(&self, tris: &TriangleSoa) -> Hit {
+        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
+        let o = self.origin.to_array();
+        let (ox, oy, oz) = (o[kx], o[ky], o[kz]);
+        let p = &tris.p;
+        let n = tris.len();
+        let mut hit = Hit::NONE;
+        let full = n - n % SOA_LANES;
+        let mut start = 0;
+        while start < full {
+            let r = start..start + SOA_LANES;
+            let lane = |c: usize, k: usize| -> &[f32; SOA_LANES] {
+                p[c][k][r.clone()].try_into().expect("full block")
+            };
+            let (ax_, ay_, az_) = (lane(0, kx), lane(0, ky), lane(0, kz));
+            let (bx_, by_, bz_) = (lane(1, kx), lane(1, ky), lane(1, kz));
+            let (cx_, cy_, cz_) = (lane(2, kx), lane(2, ky), lane(2, kz));
+            let mut t_out = [f32::INFINITY; SOA_LANES];
+            let mut zero = false;
+            for l in 0..SOA_LANES {
+                let (az, bz, cz) = (az_[l] - oz, bz_[l] - oz, cz_[l] - oz);
+                let ax = (ax_[l] - ox) - self.sx * az;
+                let ay = (ay_[l] - oy) - self.sy * az;
+                let bx = (bx_[l] - ox) - self.sx * bz;
+                let by = (by_[l] - oy) - self.sy * bz;
+                let cx = (cx_[l] - ox) - self.sx * cz;
+                let cy = (cy_[l] - oy) - self.sy * cz;
+                let u = cx * by - cy * bx;
+                let v = ax * cy - ay * cx;
+                let w = bx * ay - by * ax;
+                zero |= (u == 0.0) | (v == 0.0) | (w == 0.0);
+                let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+                let det = u + v + w;
+                let t = ((u * az + v * bz + w * cz) * self.sz) / det;
+                let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+                t_out[l] = if ok { t } else { f32::INFINITY };
+            }
+            if zero {
+                for i in r {
+                    let [p0, p1, p2] = tris.corners(i);
+                    if let Some(t) = self.intersect(p0, p1, p2) {
+                        hit.update(t, i as u32);
+                    }
+                }
+            } else {
+                for (l, &t) in t_out.iter().enumerate() {
+                    if t < hit.t {
+                        hit = Hit { t, triangle: (start + l) as u32 };
+                    }
+                }
+            }
+            start += SOA_LANES;
+        }
+        for i in full..n {
+            let [p0, p1, p2] = tris.corners(i);
+            if let Some(t) = self.intersect(p0, p1, p2) {
+                hit.update(t, i as u32);
+            }
+        }
+        hit
     }
 }
 
@@ -199,6 +320,27 @@ mod tests {
             let left = r.intersect(q[0], q[1], q[2]);
             let right = r.intersect(q[1], q[0], q[3]);
             assert!(left.is_some() || right.is_some(), "ray at y={y} escaped");
+        }
+    }
+
+    #[test]
+    fn soa_matches_one_at_a_time() {
+        let mesh = crate::test_util::perturbed_icosphere(3, 1.0, 0.2);
+        let soa = TriangleSoa::new((0..mesh.num_triangles()).map(|i| mesh.corners(i)));
+        for k in 0..500u64 {
+            let h = |j| crate::test_util::hash01(k * 7 + j) as f32 * 2.0 - 1.0;
+            let r = PreparedRay::new(&Ray {
+                origin: Vec3::new(h(0) * 0.3, h(1) * 0.3, h(2) * 0.3),
+                dir: Vec3::new(h(3), h(4), h(5)),
+            });
+            let mut expect = Hit::NONE;
+            for i in 0..mesh.num_triangles() {
+                let [p0, p1, p2] = mesh.corners(i);
+                if let Some(t) = r.intersect(p0, p1, p2) {
+                    expect.update(t, i as u32);
+                }
+            }
+            assert_eq!(r.nearest_soa(&soa), expect);
         }
     }
 

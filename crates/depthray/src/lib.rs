@@ -35,6 +35,7 @@ pub mod job;
 pub mod mesh;
 pub mod methods;
 pub mod output;
+pub mod simd;
 pub mod stats;
 pub mod test_util;
 pub mod views;

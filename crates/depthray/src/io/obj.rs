@@ -90,7 +90,7 @@ pub(crate) fn parse(path: &Path, data: &[u8], report: &mut LoadReport) -> Result
                                 format!("face {faces}: vertex index {idx} out of range"),
                             ));
                         }
-                        if max_ref.map_or(true, |(m, _, _)| k > m) {
+                        if max_ref.is_none_or(|(m, _, _)| k > m) {
                             max_ref = Some((k, line, faces));
                         }
                         idx - 1

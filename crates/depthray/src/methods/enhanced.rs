@@ -26,8 +26,9 @@
 //!   the paper's models are always entirely in front of the camera).
 //! - The merge sort switches to insertion sort on runs of up to 16 entries and sorts the two
 //!   halves of large ranges on both cores; it is still a stable merge sort by minimum x.
-//! - The box test is evaluated 16 triangles at a time so the compiler can vectorise it; the
-//!   same tests are made and counted as in the one-at-a-time loop.
+//! - The box test is evaluated 16 triangles at a time so the compiler can vectorise it (with
+//!   the SIMD level of [`crate::simd`]); the same tests are made and counted as in the
+//!   one-at-a-time loop.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -148,46 +149,62 @@ impl Enhanced {
         let (px, py) = (u as f32 + 0.5, v as f32 + 0.5);
         let ray = PreparedRay::new(&camera.ray(u, v));
         let mut hit = Hit::NONE;
-        let mut tests = 0u64;
-        let mut test = |j: usize| {
-            let i = s.index[j] as usize;
-            let [p0, p1, p2] = self.mesh.corners(i);
+        CANDIDATES.with_borrow_mut(|candidates| {
+            candidates.clear();
+            boxes_containing(s, end, px, py, candidates);
+            for &j in candidates.iter() {
+                let i = s.index[j as usize] as usize;
+                let [p0, p1, p2] = self.mesh.corners(i);
+                if let Some(t) = ray.intersect(p0, p1, p2) {
+                    hit.update(t, i as u32);
+                }
+            }
             if STATS {
-                tests += 1;
+                c.rays += 1;
+                c.bbox_tests += end as u64;
+                c.ray_triangle_tests += candidates.len() as u64;
             }
-            if let Some(t) = ray.intersect(p0, p1, p2) {
-                hit.update(t, i as u32);
-            }
-        };
+        });
+        hit
+    }
+}
+
+thread_local! {
+    /// Per-thread buffer of the candidates of one pixel.
+    static CANDIDATES: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+crate::simd_dispatch! {
+    /// Step 4's box test: appends to `out`, in order, every position `j < end` whose box
+    /// contains (px, py). Evaluated 16 boxes at a time so that it vectorises; the same tests
+    /// are made as in a one-at-a-time loop.
+    fn boxes_containing(s: &Sorted, end: usize, px: f32, py: f32, out: &mut Vec<u32>) -> () {
         const LANES: usize = 16;
-        let mut j = 0;
-        while j + LANES <= end {
+        let full = end - end % LANES;
+        let (x0, x1) = (&s.min_x[..full], &s.max_x[..full]);
+        let (y0, y1) = (&s.min_y[..full], &s.max_y[..full]);
+        for (b, (((a0, a1), b0), b1)) in x0
+            .chunks_exact(LANES)
+            .zip(x1.chunks_exact(LANES))
+            .zip(y0.chunks_exact(LANES))
+            .zip(y1.chunks_exact(LANES))
+            .enumerate()
+        {
             let mut mask = 0u32;
             for k in 0..LANES {
-                let i = j + k;
-                let inside = (s.min_x[i] <= px)
-                    & (s.max_x[i] >= px)
-                    & (s.min_y[i] <= py)
-                    & (s.max_y[i] >= py);
+                let inside = (a0[k] <= px) & (a1[k] >= px) & (b0[k] <= py) & (b1[k] >= py);
                 mask |= (inside as u32) << k;
             }
             while mask != 0 {
-                test(j + mask.trailing_zeros() as usize);
+                out.push((b * LANES) as u32 + mask.trailing_zeros());
                 mask &= mask - 1;
             }
-            j += LANES;
         }
-        for i in j..end {
-            if s.min_x[i] <= px && s.max_x[i] >= px && s.min_y[i] <= py && s.max_y[i] >= py {
-                test(i);
+        for j in full..end {
+            if s.min_x[j] <= px && s.max_x[j] >= px && s.min_y[j] <= py && s.max_y[j] >= py {
+                out.push(j as u32);
             }
         }
-        if STATS {
-            c.rays += 1;
-            c.bbox_tests += end as u64;
-            c.ray_triangle_tests += tests;
-        }
-        hit
     }
 }
 

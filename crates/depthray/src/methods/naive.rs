@@ -6,30 +6,26 @@ use std::time::Instant;
 
 use super::{trace_rows, Counters, Method, RenderOptions, Rendered, Renderer};
 use crate::camera::Camera;
-use crate::intersect::{Hit, PreparedRay};
+use crate::intersect::{Hit, PreparedRay, TriangleSoa};
 use crate::mesh::Mesh;
 
 pub struct Naive {
-    mesh: Arc<Mesh>,
+    /// The corners of every triangle in index order, as structure of arrays, so the inner
+    /// loop streams through memory and is vectorised (see [`PreparedRay::nearest_soa`]).
+    tris: TriangleSoa,
 }
 
 impl Naive {
     pub fn new(mesh: Arc<Mesh>) -> Naive {
-        Naive { mesh }
+        Naive { tris: TriangleSoa::new((0..mesh.num_triangles()).map(|i| mesh.corners(i))) }
     }
 
     fn pixel<const STATS: bool>(&self, camera: &Camera, u: u32, v: u32, c: &mut Counters) -> Hit {
         let ray = PreparedRay::new(&camera.ray(u, v));
-        let mut hit = Hit::NONE;
-        for i in 0..self.mesh.num_triangles() {
-            let [p0, p1, p2] = self.mesh.corners(i);
-            if let Some(t) = ray.intersect(p0, p1, p2) {
-                hit.update(t, i as u32);
-            }
-        }
+        let hit = ray.nearest_soa(&self.tris);
         if STATS {
             c.rays += 1;
-            c.ray_triangle_tests += self.mesh.num_triangles() as u64;
+            c.ray_triangle_tests += self.tris.len() as u64;
         }
         hit
     }
