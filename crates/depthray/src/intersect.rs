@@ -229,7 +229,8 @@ impl PreparedRay {
                 let v = ax * cy - ay * cx;
                 let w = bx * ay - by * ax;
                 zero |= (u == 0.0) | (v == 0.0) | (w == 0.0);
-                let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+                let mixed =
+                    ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
                 let det = u + v + w;
                 let t = ((u * az + v * bz + w * cz) * self.sz) / det;
                 let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
@@ -245,7 +246,10 @@ impl PreparedRay {
             } else {
                 for (l, &t) in t_out.iter().enumerate() {
                     if t < hit.t {
-                        hit = Hit { t, triangle: (start + l) as u32 };
+                        hit = Hit {
+                            t,
+                            triangle: (start + l) as u32,
+                        };
                     }
                 }
             }

@@ -1,5 +1,7 @@
 //! Scene generators shared by tests, examples and benchmarks: analytic shapes with known answers.
 
+use std::path::PathBuf;
+
 use crate::geom::DVec3;
 use crate::mesh::Mesh;
 
@@ -144,4 +146,42 @@ pub fn stairs(n: u32) -> Mesh {
         t.extend(b.triangles().iter().map(|tr| tr.map(|k| k + base)));
     }
     Mesh::new(p, t).expect("valid stairs")
+}
+
+/// The folder of real meshes from the literature, `shared/meshes` beside the repository (or
+/// `$DEPTHRAY_MESHES`). `None`, after printing why, when it is absent — unless `CI=true`, where
+/// absence is a failure (panic).
+pub fn shared_meshes_dir() -> Option<PathBuf> {
+    let dir = match std::env::var_os("DEPTHRAY_MESHES") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes"),
+    };
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!(
+            "{} is missing, and CI=true requires the shared meshes",
+            dir.display()
+        );
+    }
+    eprintln!(
+        "skipping: {} not found (set CI=true to make this a failure)",
+        dir.display()
+    );
+    None
+}
+
+/// Every mesh file in [`shared_meshes_dir`], sorted by name.
+pub fn shared_mesh_files() -> Vec<PathBuf> {
+    let Some(dir) = shared_meshes_dir() else {
+        return Vec::new();
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("readable meshes folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| crate::io::Format::from_path(p).is_ok())
+        .collect();
+    files.sort();
+    files
 }

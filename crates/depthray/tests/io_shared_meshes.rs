@@ -38,24 +38,7 @@ const TABLE: &[(&str, usize, usize)] = &[
     ("tosca_centaur0.off", 15_768, 31_532),
 ];
 
-/// The meshes folder, or `None` (after printing why) when it is absent outside CI.
-fn meshes_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var("CI").as_deref() == Ok("true") {
-        panic!(
-            "{} is missing, and CI=true requires the shared meshes",
-            dir.display()
-        );
-    }
-    eprintln!(
-        "skipping: {} not found (set CI=true to make this a failure)",
-        dir.display()
-    );
-    None
-}
+use depthray::test_util::shared_meshes_dir as meshes_dir;
 
 #[test]
 fn every_shared_mesh_matches_the_readme() {

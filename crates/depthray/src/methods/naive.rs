@@ -17,7 +17,9 @@ pub struct Naive {
 
 impl Naive {
     pub fn new(mesh: Arc<Mesh>) -> Naive {
-        Naive { tris: TriangleSoa::new((0..mesh.num_triangles()).map(|i| mesh.corners(i))) }
+        Naive {
+            tris: TriangleSoa::new((0..mesh.num_triangles()).map(|i| mesh.corners(i))),
+        }
     }
 
     fn pixel<const STATS: bool>(&self, camera: &Camera, u: u32, v: u32, c: &mut Counters) -> Hit {
