@@ -1,6 +1,5 @@
 //! Loads every real mesh in `shared/meshes` (beside the repository) and checks its counts against the folder's README.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use depthray::io::{load, Format};
