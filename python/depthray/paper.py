@@ -127,21 +127,29 @@ def reproduce(meshes: Optional[str], output: str, size: int = 256, sample: int =
         _core.write_image(str(path), depth, "preview")
         return f"figures/{path.name}"
 
+    def each(table: str, entries):
+        """(label, file, mesh, front camera, naive row stride) for each mesh present."""
+        for label, fname in entries:
+            path = mdir / fname
+            if not path.exists():
+                log(f"{table}: {fname} not found, skipped")
+                continue
+            mesh = load_mesh(path)
+            log(f"{table}: {label} ({mesh.num_triangles:,} triangles)")
+            cam = view_cameras(mesh, "front", size=size)[0][1]
+            yield label, fname, mesh, cam, stride_for(mesh.num_triangles)
+
+    def naive(mesh, cam, stride: int):
+        """Naive RT on every `stride`-th row; its time scaled to the whole image."""
+        d, ids, st = _render(Scene(mesh, "naive"), cam, stride, threads)
+        return d, ids, st, st.trace_s * size / len(range(0, size, stride))
+
     # ---- Table 1 -------------------------------------------------------------------------
     t1_rows, figs = [], []
-    for label, fname in TABLE1_MESHES:
-        path = mdir / fname
-        if not path.exists():
-            log(f"table 1: {fname} not found, skipped")
-            continue
-        mesh = load_mesh(path)
-        cam = view_cameras(mesh, "front", size=size)[0][1]
-        stride = stride_for(mesh.num_triangles)
-        log(f"table 1: {label} ({mesh.num_triangles:,} triangles)")
-        nd, nids, ns = _render(Scene(mesh, "naive"), cam, stride, threads)
+    for label, fname, mesh, cam, stride in each("table 1", TABLE1_MESHES):
+        nd, nids, ns, naive_s = naive(mesh, cam, stride)
         ed, eids, es = _best(Scene(mesh, "enhanced"), cam, threads)
         zd, zids, zs = _best(Scene(mesh, "zbuffer-naive"), cam, threads)
-        naive_s = ns.trace_s * stride
         t1_rows.append(dict(
             label=label, file=fname, tris=mesh.num_triangles, naive_s=naive_s, stride=stride,
             inc=es.total_s, exc_sort=es.search_s + es.trace_s, exc_search=es.trace_s,
@@ -156,24 +164,15 @@ def reproduce(meshes: Optional[str], output: str, size: int = 256, sample: int =
 
     # ---- Table 2 -------------------------------------------------------------------------
     t2_rows, figs2 = [], []
-    for label, fname in TABLE2_MESHES:
-        path = mdir / fname
-        if not path.exists():
-            log(f"table 2: {fname} not found, skipped")
-            continue
-        mesh = load_mesh(path)
-        cam = view_cameras(mesh, "front", size=size)[0][1]
-        stride = stride_for(mesh.num_triangles)
-        log(f"table 2: {label} ({mesh.num_triangles:,} triangles)")
+    for label, fname, mesh, cam, stride in each("table 2", TABLE2_MESHES):
         ed, eids, es = _best(Scene(mesh, "enhanced"), cam, threads, repeat=1)
-        nd, nids, ns = _render(Scene(mesh, "naive"), cam, stride, threads)
-        rows_traced = len(range(0, size, stride))
+        nd, nids, ns, naive_s = naive(mesh, cam, stride)
         naive_tests = size * size * mesh.num_triangles
         t2_rows.append(dict(
             label=label, file=fname, tris=mesh.num_triangles, tests=es.ray_triangle_tests,
             bbox=es.bbox_tests, hits=es.hit_pixels, rate=es.hit_rate, time=es.total_s,
             naive_tests=naive_tests, naive_rate=es.hit_pixels / naive_tests,
-            naive_s=ns.trace_s * size / rows_traced, stride=stride,
+            naive_s=naive_s, stride=stride,
             same=_same(nids, nd, eids, ed, stride),
         ))
         figs2.append((label, figure(f"{label.lower()}_enhanced", ed)))

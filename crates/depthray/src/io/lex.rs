@@ -179,6 +179,17 @@ impl<'a> Lexer<'a> {
     /// Skips blank and comment-only lines so that the next [`Lexer::token`] returns the first
     /// token of a non-empty line. Returns `false` at the end of the file.
     #[inline]
+    /// After the last declared element only blank lines and comments may follow: otherwise
+    /// returns the line and message of the error (the counts in the header were wrong).
+    pub(crate) fn trailing_data(&mut self, after: &str) -> Option<(usize, String)> {
+        if !self.skip_blank_lines() {
+            return None;
+        }
+        let line = self.line();
+        let tok = self.token().unwrap_or_default();
+        Some((line, format!("unexpected {} after {after} (wrong counts?)", quote(tok))))
+    }
+
     pub(crate) fn skip_blank_lines(&mut self) -> bool {
         loop {
             self.skip_inline();

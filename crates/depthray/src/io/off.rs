@@ -173,16 +173,8 @@ pub(crate) fn parse(path: &Path, data: &[u8], report: &mut LoadReport) -> Result
         lx.next_line();
     }
 
-    if lx.skip_blank_lines() {
-        let line = lx.line();
-        let tok = lx.token().unwrap_or_default();
-        return Err(err(
-            line,
-            format!(
-                "unexpected {} after the {nf} faces the header declares (wrong counts?)",
-                quote(tok)
-            ),
-        ));
+    if let Some((line, msg)) = lx.trailing_data(&format!("the {nf} faces the header declares")) {
+        return Err(err(line, msg));
     }
     Ok((positions, triangles))
 }

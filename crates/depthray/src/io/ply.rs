@@ -422,16 +422,8 @@ impl Body<'_> {
                 lx.next_line();
             }
         }
-        if lx.skip_blank_lines() {
-            let line = lx.line();
-            let tok = lx.token().unwrap_or_default();
-            return Err(err(
-                line,
-                format!(
-                    "unexpected {} after the last element the header declares (wrong counts?)",
-                    quote(tok)
-                ),
-            ));
+        if let Some((line, msg)) = lx.trailing_data("the last element the header declares") {
+            return Err(err(line, msg));
         }
         Ok(())
     }
