@@ -187,7 +187,10 @@ impl<'a> Lexer<'a> {
         }
         let line = self.line();
         let tok = self.token().unwrap_or_default();
-        Some((line, format!("unexpected {} after {after} (wrong counts?)", quote(tok))))
+        Some((
+            line,
+            format!("unexpected {} after {after} (wrong counts?)", quote(tok)),
+        ))
     }
 
     pub(crate) fn skip_blank_lines(&mut self) -> bool {

@@ -49,12 +49,19 @@ pub struct Enhanced {
 
 /// One projected triangle: its box in continuous image coordinates and its index.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Entry {
-    min_x: f32,
-    max_x: f32,
-    min_y: f32,
-    max_y: f32,
-    index: u32,
+pub(crate) struct Entry {
+    pub min_x: f32,
+    pub max_x: f32,
+    pub min_y: f32,
+    pub max_y: f32,
+    pub index: u32,
+}
+
+impl Entry {
+    /// The box of a triangle not entirely in front of a perspective camera.
+    pub fn is_unbounded(&self) -> bool {
+        self.min_x == f32::NEG_INFINITY && self.max_x == f32::INFINITY
+    }
 }
 
 /// The projected triangles sorted by `min_x`, as structure-of-arrays for the scan.
@@ -89,48 +96,6 @@ fn f32_up(x: f64) -> f32 {
 impl Enhanced {
     pub fn new(mesh: Arc<Mesh>) -> Enhanced {
         Enhanced { mesh }
-    }
-
-    /// Step 1: project every triangle and take its (padded) box.
-    fn project(&self, camera: &Camera) -> Vec<Entry> {
-        let k = &camera.intrinsics;
-        let pad = BOX_PAD_PX + 1e-6 * k.fx.max(k.fy);
-        (0..self.mesh.num_triangles())
-            .into_par_iter()
-            .map(|i| {
-                let corners = self.mesh.corners(i).map(|p| camera.project(p.as_f64()));
-                let bounded = camera.projection == Projection::Orthographic
-                    || corners.iter().all(|&(_, _, z)| z > 0.0);
-                if !bounded {
-                    return Entry {
-                        min_x: f32::NEG_INFINITY,
-                        max_x: f32::INFINITY,
-                        min_y: f32::NEG_INFINITY,
-                        max_y: f32::INFINITY,
-                        index: i as u32,
-                    };
-                }
-                let (mut x0, mut x1, mut y0, mut y1) = (
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                );
-                for (x, y, _) in corners {
-                    x0 = x0.min(x);
-                    x1 = x1.max(x);
-                    y0 = y0.min(y);
-                    y1 = y1.max(y);
-                }
-                Entry {
-                    min_x: f32_down(x0 - pad),
-                    max_x: f32_up(x1 + pad),
-                    min_y: f32_down(y0 - pad),
-                    max_y: f32_up(y1 + pad),
-                    index: i as u32,
-                }
-            })
-            .collect()
     }
 
     fn pixel<const STATS: bool>(
@@ -208,6 +173,48 @@ crate::simd_dispatch! {
     }
 }
 
+/// Step 1: project every triangle of `mesh` and take its (padded, outward-rounded) box.
+pub(crate) fn project_boxes(mesh: &Mesh, camera: &Camera) -> Vec<Entry> {
+    let k = &camera.intrinsics;
+    let pad = BOX_PAD_PX + 1e-6 * k.fx.max(k.fy);
+    (0..mesh.num_triangles())
+        .into_par_iter()
+        .map(|i| {
+            let corners = mesh.corners(i).map(|p| camera.project(p.as_f64()));
+            let bounded = camera.projection == Projection::Orthographic
+                || corners.iter().all(|&(_, _, z)| z > 0.0);
+            if !bounded {
+                return Entry {
+                    min_x: f32::NEG_INFINITY,
+                    max_x: f32::INFINITY,
+                    min_y: f32::NEG_INFINITY,
+                    max_y: f32::INFINITY,
+                    index: i as u32,
+                };
+            }
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for (x, y, _) in corners {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+            Entry {
+                min_x: f32_down(x0 - pad),
+                max_x: f32_up(x1 + pad),
+                min_y: f32_down(y0 - pad),
+                max_y: f32_up(y1 + pad),
+                index: i as u32,
+            }
+        })
+        .collect()
+}
+
 /// Step 2: stable merge sort by `min_x` (ties keep index order).
 fn merge_sort(v: &mut [Entry], buf: &mut [Entry]) {
     let n = v.len();
@@ -256,7 +263,7 @@ impl Renderer for Enhanced {
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
         // Prepare: project (step 1) and merge sort (step 2).
         let t0 = Instant::now();
-        let mut entries = self.project(camera);
+        let mut entries = project_boxes(&self.mesh, camera);
         let mut buf = entries.clone();
         merge_sort(&mut entries, &mut buf);
         drop(buf);

@@ -4,6 +4,7 @@
 //! |---|---|---|
 //! | `naive` | [`naive`] | every ray against every triangle (paper's Algorithm 2); the oracle |
 //! | `enhanced` | [`enhanced`] | the paper's Algorithm 1, faithfully |
+//! | `enhanced-fast` | [`enhanced_fast`] | its idea with the scan bounded from below |
 //! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
 //!
 //! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
@@ -11,6 +12,7 @@
 //! identical bit for bit (depth and triangle id).
 
 pub mod enhanced;
+pub mod enhanced_fast;
 pub mod naive;
 pub mod zbuffer_naive;
 
@@ -31,16 +33,23 @@ use crate::stats::Stats;
 pub enum Method {
     Naive,
     Enhanced,
+    EnhancedFast,
     ZbufferNaive,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Naive, Method::Enhanced, Method::ZbufferNaive];
+    pub const ALL: [Method; 4] = [
+        Method::Naive,
+        Method::Enhanced,
+        Method::EnhancedFast,
+        Method::ZbufferNaive,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",
             Method::Enhanced => "enhanced",
+            Method::EnhancedFast => "enhanced-fast",
             Method::ZbufferNaive => "zbuffer-naive",
         }
     }
@@ -116,6 +125,7 @@ impl Scene {
         let renderer: Box<dyn Renderer> = match method {
             Method::Naive => Box::new(naive::Naive::new(mesh.clone())),
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
+            Method::EnhancedFast => Box::new(enhanced_fast::EnhancedFast::new(mesh.clone())),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
         };
         Ok(Scene {
