@@ -74,6 +74,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=int, default=256)
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("-o", "--output", required=True, help="report path (Markdown); figures beside it")
+    sub.add_parser("bench", help="benchmark the methods against Open3D, Embree, Mitsuba 3, trimesh",
+                   add_help=False)
     return ap
 
 
@@ -133,6 +135,11 @@ def _cmd_paper(args) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["bench"]:
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
     args = _parser().parse_args(argv)
     try:
         return {"info": _cmd_info, "render": _cmd_render, "paper": _cmd_paper}[args.command](args)

@@ -1,0 +1,405 @@
+"""``depthray bench``: depthray's methods against the peers users would otherwise pick — Open3D's
+``RaycastingScene`` and embreex (both Embree 4), Mitsuba 3 (``llvm_ad_rgb``), trimesh — on the
+same meshes, cameras, image sizes and thread counts, in the same run, checking every image.
+
+Install the peers with ``pip install 'depthray[bench]'`` (Open3D also needs ``libusb-1.0-0``
+from the system). Peers that are not installed are skipped and the report says so.
+
+Method, per mesh and thread count:
+
+- every runner (depthray method or peer) is prepared once per mesh (the *build*: BVH build,
+  scene commit) and renders every view of each job; runners alternate within each of
+  ``--repeat`` rounds after a warm-up round, and the best round is reported;
+- peers get the rays depthray's cameras define (origins and unit directions, made before
+  the clock starts: "trace" times exclude making rays) and their hit distance is turned into
+  depthray's z depth, so every image is compared pixel by pixel with Embree's (hit-mask
+  mismatches, largest relative depth difference where both hit) and, on a sample of rows,
+  with depthray's ``naive`` oracle;
+- peak memory is measured in a fresh process per runner and mesh: the largest resident set
+  while it loads the mesh, builds and renders one 1024² view, minus the resident set right
+  after loading the mesh (``ru_maxrss``/``/proc``);
+- ratios are depthray's time over the fastest peer's, for the same job, in the same run.
+
+Benchmarks never fail on a number: they report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+
+import depthray
+from depthray import Scene, load_mesh, view_cameras
+
+MESHES = {"bunny": "bun_zipper.ply", "dragon": "dragon_vrip.ply.gz"}
+# (name, preset, size, projection)
+JOBS = [
+    ("20 x 256² persp", "fibonacci:20", 256, "perspective"),
+    ("4 x 1024² persp", "fibonacci:4", 1024, "perspective"),
+    ("20 x 256² ortho", "fibonacci:20", 256, "orthographic"),
+    ("4 x 1024² ortho", "fibonacci:4", 1024, "orthographic"),
+]
+# depthray methods benchmarked when present, with a cap on rays x triangles for the slow ones.
+OURS = [("bvh", None), ("raster", None), ("enhanced-fast", None), ("enhanced", 3e10)]
+
+
+# ---- rays -------------------------------------------------------------------------------
+
+def camera_rays(cam) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Origins (N, 3), unit directions (N, 3) float32 of every pixel, and the factor
+    |d_cam| (N,) that turns a distance along the unit direction into z depth."""
+    K, T = np.array(cam.K), np.array(cam.world_from_camera)
+    w, h = cam.width, cam.height
+    u, v = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    x = ((u - K[0, 2]) / K[0, 0]).ravel()
+    y = ((v - K[1, 2]) / K[1, 1]).ravel()
+    R, c = T[:3, :3], T[:3, 3]
+    if cam.projection == "perspective":
+        d_cam = np.stack([x, y, np.ones_like(x)], 1)
+        norm = np.linalg.norm(d_cam, axis=1)
+        dirs = (d_cam / norm[:, None]) @ R.T
+        origins = np.broadcast_to(c, dirs.shape)
+    else:
+        norm = np.ones_like(x)
+        origins = c + np.stack([x, y, np.zeros_like(x)], 1) @ R.T
+        dirs = np.broadcast_to(R[:, 2], origins.shape)
+    return (np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(dirs, np.float32),
+            norm)
+
+
+# ---- runners ----------------------------------------------------------------------------
+
+@dataclass
+class Runner:
+    """Prepares a mesh once (``build``) and renders views: ``render(view) -> (z, ids)``."""
+    name: str
+    kind: str  # "depthray" or "peer"
+    build: Callable[[np.ndarray, np.ndarray, object], object]
+    render: Callable[[object, dict], Tuple[np.ndarray, np.ndarray]]
+    note: str = ""
+
+
+def _ours(method: str, threads: int) -> Runner:
+    def build(V, F, mesh):
+        return Scene(mesh, method)
+
+    def render(scene, view):
+        d, ids, _ = scene.render(view["camera"], threads=threads)
+        return d, ids
+    return Runner(method, "depthray", build, render)
+
+
+def _peer_z(t: np.ndarray, hit: np.ndarray, view: dict) -> np.ndarray:
+    z = np.where(hit, t / view["norm"], np.inf).astype(np.float32)
+    return z.reshape(view["shape"])
+
+
+def _peers(threads: int) -> Tuple[List[Runner], List[str]]:
+    runners, missing = [], []
+    try:
+        import open3d as o3d
+
+        def b(V, F, mesh):
+            s = o3d.t.geometry.RaycastingScene(nthreads=threads) if _accepts_nthreads(o3d) else o3d.t.geometry.RaycastingScene()
+            s.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(F.astype(np.uint32)))
+            s.cast_rays(o3d.core.Tensor(np.array([[0, 0, 0, 0, 0, 1]], np.float32)), nthreads=threads)
+            return s
+
+        def r(s, view):
+            ans = s.cast_rays(view["o3d_rays"], nthreads=threads)
+            t = ans["t_hit"].numpy()
+            hit = np.isfinite(t)
+            ids = np.where(hit, ans["primitive_ids"].numpy().astype(np.int64), -1)
+            return _peer_z(t, hit, view), ids.reshape(view["shape"])
+        runners.append(Runner("Open3D", "peer", b, r, f"RaycastingScene, nthreads={threads}"))
+    except Exception as e:  # noqa: BLE001 - any import failure means "not installed here"
+        missing.append(f"Open3D ({type(e).__name__}: {e})")
+    try:
+        from embreex import rtcore_scene as rtcs
+        from embreex.mesh_construction import TriangleMesh
+
+        def b(V, F, mesh):
+            s = rtcs.EmbreeScene()
+            TriangleMesh(s, V[F])
+            s.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), output=1)
+            return s
+
+        def r(s, view):
+            a = s.run(view["origins"], view["dirs"], output=1)
+            hit = a["primID"] >= 0
+            return _peer_z(a["tfar"], hit, view), a["primID"].reshape(view["shape"])
+        runners.append(Runner("embreex", "peer", b, r, "Embree 4; thread count not settable (TBB default)"))
+    except Exception as e:  # noqa: BLE001
+        missing.append(f"embreex ({type(e).__name__}: {e})")
+    try:
+        import drjit as dr
+        import mitsuba as mi
+        mi.set_variant("llvm_ad_rgb")
+        dr.set_thread_count(threads)
+
+        def b(V, F, mesh):
+            m = mi.Mesh("mesh", len(V), len(F))
+            p = mi.traverse(m)
+            p["vertex_positions"] = mi.Float(V.ravel())
+            p["faces"] = mi.UInt32(F.ravel())
+            p.update()
+            return mi.load_dict({"type": "scene", "mesh": m})
+
+        def r(s, view):
+            pi = s.ray_intersect_preliminary(view["mi_ray"])
+            t = np.array(pi.t)
+            hit = np.array(pi.is_valid())
+            ids = np.where(hit, np.array(pi.prim_index).astype(np.int64), -1)
+            return _peer_z(t, hit, view), ids.reshape(view["shape"])
+        runners.append(Runner("Mitsuba 3", "peer", b, r, f"llvm_ad_rgb, {threads} threads"))
+    except Exception as e:  # noqa: BLE001
+        missing.append(f"Mitsuba 3 ({type(e).__name__}: {e})")
+    try:
+        import trimesh
+
+        def b(V, F, mesh):
+            tm = trimesh.Trimesh(V, F, process=False)
+            tm.ray.intersects_first(np.zeros((1, 3)), np.array([[0, 0, 1.0]]))
+            return tm
+
+        def r(tm, view):
+            ids = tm.ray.intersects_first(view["origins"], view["dirs"])
+            return np.full(view["shape"], np.nan, np.float32), ids.reshape(view["shape"])
+        runners.append(Runner("trimesh", "peer", b, r, "ray.intersects_first (embree backend); ids only"))
+    except Exception as e:  # noqa: BLE001
+        missing.append(f"trimesh ({type(e).__name__}: {e})")
+    return runners, missing
+
+
+def _accepts_nthreads(o3d) -> bool:
+    try:
+        o3d.t.geometry.RaycastingScene(nthreads=1)
+        return True
+    except TypeError:
+        return False
+
+
+def _views(mesh, preset: str, size: int, projection: str, with_peers: Dict[str, bool]) -> List[dict]:
+    views = []
+    for name, cam in view_cameras(mesh, preset, size=size, projection=projection):
+        o, d, norm = camera_rays(cam)
+        v = {"name": name, "camera": cam, "origins": o, "dirs": d, "norm": norm, "shape": (size, size)}
+        if with_peers.get("Open3D"):
+            import open3d as o3d
+            v["o3d_rays"] = o3d.core.Tensor(np.hstack([o, d]))
+        if with_peers.get("Mitsuba 3"):
+            import mitsuba as mi
+            v["mi_ray"] = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+        views.append(v)
+    return views
+
+
+# ---- measuring --------------------------------------------------------------------------
+
+@dataclass
+class Result:
+    mesh: str
+    triangles: int
+    job: str
+    threads: int
+    runner: str
+    kind: str
+    build_s: float
+    per_view_s: float
+    total_s: float
+    mrays_s: float
+    mask_mismatch_vs_embree: Optional[int] = None
+    max_rel_depth_err_vs_embree: Optional[float] = None
+    mask_mismatch_vs_naive: Optional[int] = None
+    naive_rows: Optional[int] = None
+    note: str = ""
+
+
+def _compare(a_z, a_ids, b_z, b_ids) -> Tuple[int, Optional[float]]:
+    am, bm = a_ids >= 0, b_ids >= 0
+    mism = int((am != bm).sum())
+    both = am & bm & np.isfinite(a_z) & np.isfinite(b_z)
+    err = float(np.max(np.abs(a_z[both] - b_z[both]) / np.maximum(b_z[both], 1e-30))) if both.any() else None
+    return mism, err
+
+
+def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[Result]:
+    label, preset, size, projection = job
+    views = _views(mesh, preset, size, projection, {r.name: True for r in runners})
+    n = len(views)
+    best: Dict[str, Tuple[float, float]] = {}
+    images: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
+    for rnd in range(repeat + 1):  # round 0 is the warm-up
+        for r in runners:
+            t0 = time.perf_counter()
+            state = r.build(V, F, mesh)
+            build = time.perf_counter() - t0
+            outs, t_views = [], 0.0
+            for v in views:
+                t1 = time.perf_counter()
+                outs.append(r.render(state, v))
+                t_views += time.perf_counter() - t1
+            del state
+            if rnd == 0:
+                images[r.name] = outs
+                continue
+            prev = best.get(r.name)
+            if prev is None or build + t_views < prev[0] + prev[1]:
+                best[r.name] = (build, t_views)
+    # Agreement: with Embree (embreex, else Open3D) on every pixel, with naive on sampled rows
+    # of the first view.
+    ref_name = next((p for p in ("embreex", "Open3D") if p in images), None)
+    naive_stride = max(1, int(np.ceil(mesh.num_triangles * size * size / 4e8)))
+    nd, nids, _ = Scene(mesh, "naive").render(views[0]["camera"], row_stride=naive_stride, threads=threads)
+    rows = slice(None, None, naive_stride)
+    results = []
+    for r in runners:
+        build, t_views = best[r.name]
+        res = Result(mesh_name, mesh.num_triangles, label, threads, r.name, r.kind, build,
+                     t_views / n, build + t_views, n * size * size / t_views / 1e6, note=r.note)
+        if ref_name and r.name != ref_name:
+            mm, err = 0, None
+            for (z, ids), (rz, rids) in zip(images[r.name], images[ref_name]):
+                m, e = _compare(z, ids, rz, rids)
+                mm += m
+                if e is not None and not np.isnan(e):
+                    err = e if err is None else max(err, e)
+            res.mask_mismatch_vs_embree, res.max_rel_depth_err_vs_embree = mm, err
+        z0, ids0 = images[r.name][0]
+        res.mask_mismatch_vs_naive = int(((ids0[rows] >= 0) != (nids[rows] >= 0)).sum())
+        res.naive_rows = len(range(0, size, naive_stride))
+        results.append(res)
+        log(f"  {label:16} {threads}T {r.name:14} build {build:8.4f} s  {1e3 * res.per_view_s:9.2f} ms/view  "
+            f"total {res.total_s:8.4f} s  {res.mrays_s:8.1f} Mrays/s  mism(embree) {res.mask_mismatch_vs_embree}")
+    return results
+
+
+def _rss_mb() -> float:
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
+    """In this (fresh) process: load, build, render one 1024² view; report peak memory."""
+    mesh = load_mesh(mesh_path)
+    V, F = mesh.vertices, mesh.faces.astype(np.int32)
+    base = _rss_mb()
+    runners = [_ours(m, threads) for m, _ in OURS if m in depthray.METHODS] + _peers(threads)[0]
+    r = next(x for x in runners if x.name == runner_name)
+    view = _views(mesh, "front", 1024, "perspective", {runner_name: True})[0]
+    after_rays = _rss_mb()
+    state = r.build(V, F, mesh)
+    r.render(state, view)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"runner": runner_name, "baseline_mb": base, "rays_mb": after_rays - base,
+            "peak_mb": peak, "increment_mb": peak - base}
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    ap = argparse.ArgumentParser(prog="depthray bench", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--meshes", default=None, help="folder with bun_zipper.ply and dragon_vrip.ply.gz")
+    ap.add_argument("--models", default="bunny,dragon")
+    ap.add_argument("--jobs", default="all", help="comma-separated job indices (0-3) or 'all'")
+    ap.add_argument("--threads", default=f"1,{os.cpu_count()}")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-memory", action="store_true")
+    ap.add_argument("--memory-probe", nargs=3, metavar=("RUNNER", "MESH", "THREADS"), help=argparse.SUPPRESS)
+    ap.add_argument("-o", "--output", default="out/bench")
+    a = ap.parse_args(argv)
+    if a.memory_probe:
+        print(json.dumps(memory_probe(a.memory_probe[0], a.memory_probe[1], int(a.memory_probe[2]))))
+        return 0
+    from .paper import default_meshes_dir, _cpu
+    mdir = Path(a.meshes) if a.meshes else default_meshes_dir()
+    if mdir is None:
+        raise OSError("meshes folder not found (--meshes)")
+    out = Path(a.output)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = JOBS if a.jobs == "all" else [JOBS[int(i)] for i in a.jobs.split(",")]
+    threads_list = [int(t) for t in a.threads.split(",")]
+    log = print
+    results: List[Result] = []
+    memory: List[dict] = []
+    missing: List[str] = []
+    for model in a.models.split(","):
+        path = mdir / MESHES[model]
+        mesh = load_mesh(path)
+        V, F = mesh.vertices, mesh.faces.astype(np.int32)
+        log(f"{model}: {mesh.num_triangles:,} triangles")
+        for threads in threads_list:
+            peers, missing = _peers(threads)
+            for job in jobs:
+                size = job[2]
+                ours = [_ours(m, threads) for m, cap in OURS if m in depthray.METHODS
+                        and (cap is None or mesh.num_triangles * size * size < cap)]
+                results += run_job(model, mesh, V, F, job, threads, ours + peers, a.repeat, log)
+        if not a.no_memory:
+            names = [m for m, cap in OURS if m in depthray.METHODS and (cap is None or mesh.num_triangles * 1024**2 < cap)]
+            names += [p.name for p in _peers(1)[0]]
+            for name in names:
+                p = subprocess.run([sys.executable, "-m", "depthray.bench", "--memory-probe", name, str(path),
+                                    str(threads_list[-1])], capture_output=True, text=True)
+                if p.returncode == 0:
+                    rec = json.loads(p.stdout.strip().splitlines()[-1])
+                    rec["mesh"] = model
+                    memory.append(rec)
+                    log(f"  memory {name:14} peak {rec['peak_mb']:8.1f} MB (+{rec['increment_mb']:.1f} over the loaded mesh)")
+                else:
+                    log(f"  memory {name}: probe failed: {p.stderr.strip()[-300:]}")
+    report = {"machine": {"cpu": _cpu(), "cores": os.cpu_count(), "python": platform.python_version(),
+                          "depthray": depthray.__version__, "date": time.strftime("%Y-%m-%d %H:%M")},
+              "missing_peers": missing, "results": [asdict(r) for r in results], "memory": memory}
+    (out / "bench.json").write_text(json.dumps(report, indent=2))
+    (out / "bench.md").write_text(_markdown(report))
+    log(f"wrote {out / 'bench.md'} and {out / 'bench.json'}")
+    return 0
+
+
+def _markdown(rep: dict) -> str:
+    m = rep["machine"]
+    L = [f"Machine: {m['cpu']}, {m['cores']} cores; depthray {m['depthray']}, Python {m['python']}, {m['date']}.", ""]
+    if rep["missing_peers"]:
+        L += ["Peers not installed: " + "; ".join(rep["missing_peers"]), ""]
+    res = rep["results"]
+    keys = sorted({(r["mesh"], r["job"], r["threads"]) for r in res}, key=lambda k: (k[0], k[2], k[1]))
+    L += ["| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | mask ≠ naive (rows) |",
+          "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|"]
+    for key in keys:
+        rows = [r for r in res if (r["mesh"], r["job"], r["threads"]) == key]
+        peers = [r for r in rows if r["kind"] == "peer"]
+        fast_total = min((r["total_s"] for r in peers), default=None)
+        fast_view = min((r["per_view_s"] for r in peers), default=None)
+        for r in rows:
+            ratio = (f"{r['total_s'] / fast_total:.2f} / {r['per_view_s'] / fast_view:.2f}"
+                     if r["kind"] == "depthray" and fast_total else "")
+            err = r["max_rel_depth_err_vs_embree"]
+            L.append(f"| {r['mesh']} | {r['job']} | {r['threads']} | {r['runner']} | {r['build_s']:.4f} | "
+                     f"{1e3 * r['per_view_s']:.2f} | {r['total_s']:.4f} | {r['mrays_s']:.1f} | {ratio} | "
+                     f"{'' if r['mask_mismatch_vs_embree'] is None else r['mask_mismatch_vs_embree']} | "
+                     f"{'' if err is None else f'{err:.2e}'} | {r['mask_mismatch_vs_naive']} ({r['naive_rows']}) |")
+    if rep["memory"]:
+        L += ["", "Peak memory (fresh process: load mesh, build, render one 1024² view):", "",
+              "| mesh | runner | peak RSS MB | increment over the loaded mesh MB |", "|---|---|---:|---:|"]
+        for r in rep["memory"]:
+            L.append(f"| {r['mesh']} | {r['runner']} | {r['peak_mb']:.1f} | {r['increment_mb']:.1f} |")
+    return "\n".join(L) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
