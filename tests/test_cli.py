@@ -162,3 +162,13 @@ def test_paper_reproduction_on_a_subset(tmp_path, meshes):
     assert "| SHREC'07 #1 human | 9,408 |" in md and "identical" in md and "**differs**" not in md
     assert "| Bunny | 69,451 | Enhanced RT |" in md
     assert (tmp_path / "report" / "figures" / "bunny_enhanced.png").exists()
+
+
+def test_bad_arguments_fail_before_writing_anything(tmp_path):
+    for args, word in [(["--threads", "-1"], "--threads"), (["--size", "0"], "--size"),
+                       (["--size", "99999"], "99999"), (["--fov", "200"], "field of view"),
+                       (["--png-scale", "-5", "--format", "png16"], "png16 scale")]:
+        out = tmp_path / "o"
+        r = run("render", *args, "-o", out)
+        assert r.returncode == 2 and word in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+        assert not out.exists(), args

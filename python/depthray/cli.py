@@ -19,12 +19,23 @@ from . import DEFAULT_METHOD, METHODS, example_mesh_path, load_mesh
 
 def _size(s: str):
     try:
-        if "x" in s:
-            w, h = s.lower().split("x", 1)
-            return int(w), int(h)
-        return int(s), int(s)
+        w, h = s.lower().split("x", 1) if "x" in s.lower() else (s, s)
+        w, h = int(w), int(h)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"size must be N or WxH, got {s!r}") from None
+        w = h = 0
+    if w <= 0 or h <= 0:
+        raise argparse.ArgumentTypeError(f"size must be N or WxH with positive integers, got {s!r}")
+    return w, h
+
+
+def _count(s: str) -> int:
+    try:
+        n = int(s)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}")
+    return n
 
 
 def _add_view_args(p: argparse.ArgumentParser) -> None:
@@ -56,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
                         "mesh; default fits each view's depth range into 1..65535")
     r.add_argument("--triangle-ids", action="store_true", help="also write STEM_ids.npy (int32, -1 = miss)")
     r.add_argument("--stack", action="store_true", help="also write depth.npy, all views (V, H, W)")
-    r.add_argument("--threads", type=int, default=0, help="threads (default 0 = all cores)")
+    r.add_argument("--threads", type=_count, default=0, help="threads (default 0 = all cores)")
     r.add_argument("--stats", action="store_true", help="gather and print statistics")
     r.add_argument("-o", "--output", required=True, help="output directory")
 
@@ -68,11 +79,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--meshes", default=None,
                    help="folder with the paper's meshes (default: ../shared/meshes beside the "
                         "checkout, or $DEPTHRAY_MESHES)")
-    p.add_argument("--sample", type=int, default=0,
+    p.add_argument("--sample", type=_count, default=0,
                    help="naive RT traces every K-th row on meshes over 100k triangles and "
                         "scales up (default 0 = automatic: 16 there, 1 elsewhere)")
-    p.add_argument("--size", type=int, default=256)
-    p.add_argument("--threads", type=int, default=0)
+    p.add_argument("--size", type=_count, default=256)
+    p.add_argument("--threads", type=_count, default=0)
     p.add_argument("-o", "--output", required=True, help="report path (Markdown); figures beside it")
     sub.add_parser("bench", help="benchmark the methods against Open3D, Embree, Mitsuba 3, trimesh",
                    add_help=False)

@@ -83,6 +83,10 @@ pub struct JobSummary {
 /// Renders every view of `job` for `mesh` and writes the files into `out_dir` (created if
 /// needed). The method is prepared once for all views.
 pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> Result<JobSummary> {
+    // Every argument is checked before anything is written.
+    if let Some(s) = job.png_scale {
+        crate::output::png16::check_fixed_scale(s)?;
+    }
     let cameras = job.views.cameras_up(
         &mesh,
         job.width,

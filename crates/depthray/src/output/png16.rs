@@ -37,15 +37,22 @@ impl PngEncoding {
     }
 }
 
+/// A fixed png16 scale must be finite and positive.
+pub fn check_fixed_scale(s: f64) -> Result<()> {
+    if s.is_finite() && s > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::arg(format!(
+            "png16 scale must be finite and > 0, got {s}"
+        )))
+    }
+}
+
 /// Chooses `(scale, offset)` for a view with finite depth range `range`: fitted to it, or
 /// `fixed_scale` with offset 0.
 fn choose_scale(range: Option<(f32, f32)>, fixed_scale: Option<f64>) -> Result<(f64, f64)> {
     if let Some(s) = fixed_scale {
-        if !(s.is_finite() && s > 0.0) {
-            return Err(Error::arg(format!(
-                "png16 scale must be finite and > 0, got {s}"
-            )));
-        }
+        check_fixed_scale(s)?;
         return Ok((s, 0.0));
     }
     Ok(match range.map(|(lo, hi)| (lo as f64, hi as f64)) {
