@@ -16,10 +16,11 @@
 //! Where we differ from the paper, and why:
 //! - "pixel x" is the pixel centre `u + 0.5` (DESIGN.md conventions), the point the ray passes
 //!   through.
-//! - Each box is padded by [`BOX_PAD_PX`] (plus a term growing with the focal length) and
-//!   rounded outwards to f32, so that floating-point error in the projection can never make the
-//!   box test reject a triangle that the shared ray–triangle test would hit: the image is then
-//!   identical to `naive`'s, bit for bit. The padding adds a few tests on pixels within a
+//! - Each box is padded by [`BOX_PAD_PX`] (plus a term growing with the focal length, and the
+//!   f32 rounding of orthographic ray origins) and rounded outwards to f32, and the projection
+//!   is centred on the f32 camera centre the rays really start from, so that floating-point
+//!   error can never make the box test reject a triangle that the shared ray–triangle test
+//!   would hit: the image is then identical to `naive`'s, bit for bit. The padding adds a few tests on pixels within a
 //!   thousandth of a pixel of a box edge.
 //! - A triangle that is not entirely in front of a perspective camera has no bounded
 //!   projection; it gets an unbounded box and is tested by every pixel (a conservative choice;
@@ -174,9 +175,33 @@ crate::simd_dispatch! {
 }
 
 /// Step 1: project every triangle of `mesh` and take its (padded, outward-rounded) box.
+///
+/// The boxes must bound where the *f32 rays* of [`Camera::ray`] can hit, not only the exact
+/// pixel rays: a perspective camera's rays all start at the camera centre rounded to f32, so
+/// the projection is centred there; an orthographic camera's rays start at per-pixel origins
+/// each rounded to f32, so the boxes grow by that rounding (an ulp of the largest origin
+/// coordinate, in pixels). Far from the world origin (a model at 1e7) these dwarf a pixel.
 pub(crate) fn project_boxes(mesh: &Mesh, camera: &Camera) -> Vec<Entry> {
     let k = &camera.intrinsics;
-    let pad = BOX_PAD_PX + 1e-6 * k.fx.max(k.fy);
+    let f = k.fx.max(k.fy);
+    let mut camera = *camera;
+    let origin_pad = match camera.projection {
+        Projection::Perspective => {
+            camera.pose.center = camera.pose.center.as_f32().as_f64();
+            0.0
+        }
+        Projection::Orthographic => {
+            let (w, h) = (camera.width, camera.height);
+            let largest = [(0, 0), (w, 0), (0, h), (w, h)]
+                .iter()
+                .map(|&(u, v)| camera.unproject(u, v, 0.0))
+                .map(|o| o.x.abs().max(o.y.abs()).max(o.z.abs()))
+                .fold(0.0, f64::max);
+            largest * f64::from(f32::EPSILON) * f
+        }
+    };
+    let camera = &camera;
+    let pad = BOX_PAD_PX + 1e-6 * f + origin_pad;
     (0..mesh.num_triangles())
         .into_par_iter()
         .map(|i| {
