@@ -92,15 +92,16 @@ def example_mesh_path() -> Path:
     return Path(__file__).parent / "data" / "spot.obj.gz"
 
 
-def load_mesh(path: Union[str, os.PathLike], *, report: bool = False):
+def load_mesh(path: Union[str, os.PathLike], *, report: bool = False,
+              max_triangles: Optional[int] = None):
     """Loads an OFF, PLY, OBJ or STL file (optionally ``.gz``).
 
     Returns the :class:`Mesh`, or ``(mesh, report)`` with ``report=True`` where the report
     dict says what the loader fixed (polygons triangulated, faces dropped). Raises ``OSError``
     when the file cannot be read and ``ValueError`` naming the file and line when it is not a
-    valid mesh.
+    valid mesh, is larger than 4 GiB (also once inflated), or has more than ``max_triangles``.
     """
-    mesh, rep = _core.load_mesh(os.fspath(path))
+    mesh, rep = _core.load_mesh(os.fspath(path), max_triangles)
     return (mesh, rep) if report else mesh
 
 

@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--stack", action="store_true", help="also write depth.npy, all views (V, H, W)")
     r.add_argument("--threads", type=_count, default=0, help="threads (default 0 = all cores)")
     r.add_argument("--stats", action="store_true", help="gather and print statistics")
+    r.add_argument("--max-triangles", type=_count, default=None,
+                   help="refuse meshes with more triangles than this")
     r.add_argument("-o", "--output", required=True, help="output directory")
 
     i = sub.add_parser("info", help="counts, bounds, degeneracies and watertightness of a mesh")
@@ -120,8 +122,9 @@ def _cmd_render(args) -> int:
     from .output import render_to_dir
 
     path = args.mesh or str(example_mesh_path())
+    mesh = load_mesh(path, max_triangles=args.max_triangles)
     summary = render_to_dir(
-        path, args.output, views=args.views, size=args.size, method=args.method,
+        mesh, args.output, views=args.views, size=args.size, method=args.method,
         depth=args.depth, projection=args.projection, fov=args.fov, up=args.up,
         formats=args.format, png_scale=args.png_scale, triangle_ids=args.triangle_ids,
         stack=args.stack, threads=args.threads, stats=args.stats,

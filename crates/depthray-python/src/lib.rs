@@ -94,8 +94,19 @@ impl Mesh {
 
 /// Loads a mesh file; returns `(mesh, report)` where the report says what was fixed.
 #[pyfunction]
-fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Mesh, Bound<'py, PyDict>)> {
-    let loaded = py.detach(|| depthray::io::load(&path)).map_err(err)?;
+#[pyo3(signature = (path, max_triangles=None))]
+fn load_mesh<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    max_triangles: Option<usize>,
+) -> PyResult<(Mesh, Bound<'py, PyDict>)> {
+    let limits = depthray::io::LoadLimits {
+        max_triangles,
+        ..Default::default()
+    };
+    let loaded = py
+        .detach(|| depthray::io::load_with(&path, &limits))
+        .map_err(err)?;
     let d = PyDict::new(py);
     let r = &loaded.report;
     d.set_item("format", r.format.map(|f| format!("{f:?}").to_lowercase()))?;

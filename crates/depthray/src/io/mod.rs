@@ -89,19 +89,88 @@ pub struct Loaded {
     pub report: LoadReport,
 }
 
+/// Resource limits of a load: memory stays bounded by them whatever the file claims or holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoadLimits {
+    /// Largest file read (bytes). Endless inputs (a FIFO, `/dev/zero`) stop here.
+    pub max_file_bytes: u64,
+    /// Largest inflated size of gzip data (bytes): a gzip bomb stops here.
+    pub max_inflated_bytes: u64,
+    /// Largest triangle count accepted (after fan triangulation); `None` = no limit.
+    pub max_triangles: Option<usize>,
+}
+
+impl Default for LoadLimits {
+    fn default() -> Self {
+        LoadLimits {
+            max_file_bytes: 4 << 30,
+            max_inflated_bytes: 4 << 30,
+            max_triangles: None,
+        }
+    }
+}
+
 /// Loads a mesh file; the format comes from the extension (`.off`, `.ply`, `.obj`, `.stl`, each
-/// optionally followed by `.gz`).
+/// optionally followed by `.gz`). Default [`LoadLimits`].
 pub fn load(path: &Path) -> Result<Loaded> {
+    load_with(path, &LoadLimits::default())
+}
+
+/// [`load`] with explicit limits.
+pub fn load_with(path: &Path, limits: &LoadLimits) -> Result<Loaded> {
     // Check the name first: an unknown extension is an error even before the file is read.
     Format::from_path(path)?;
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    load_bytes(path, &bytes)
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::parse(path, None, "is a directory, not a mesh file"));
+    }
+    if meta.is_file() && meta.len() > limits.max_file_bytes {
+        return Err(too_large(path, "the file", limits.max_file_bytes));
+    }
+    let mut bytes = Vec::with_capacity(if meta.is_file() {
+        meta.len() as usize
+    } else {
+        0
+    });
+    file.take(limits.max_file_bytes + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > limits.max_file_bytes {
+        return Err(too_large(path, "the input", limits.max_file_bytes));
+    }
+    let loaded = load_bytes_with(path, &bytes, limits)?;
+    if let Some(max) = limits.max_triangles {
+        if loaded.mesh.num_triangles() > max {
+            return Err(Error::parse(
+                path,
+                None,
+                format!(
+                    "{} triangles, more than the limit of {max}",
+                    loaded.mesh.num_triangles()
+                ),
+            ));
+        }
+    }
+    Ok(loaded)
+}
+
+fn too_large(path: &Path, what: &str, limit: u64) -> Error {
+    Error::parse(
+        path,
+        None,
+        format!("{what} is larger than the limit of {limit} bytes"),
+    )
 }
 
 /// Loads a mesh from a file's bytes already in memory; `path` gives the format (from its
 /// extension, as in [`load`]) and names the source in error messages. Gzip data is detected by
 /// the `.gz` extension or the `1f 8b` magic bytes.
 pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Loaded> {
+    load_bytes_with(path, bytes, &LoadLimits::default())
+}
+
+fn load_bytes_with(path: &Path, bytes: &[u8], limits: &LoadLimits) -> Result<Loaded> {
     let (format, gz_ext) = Format::from_path(path)?;
     let gz_magic = bytes.starts_with(&[0x1f, 0x8b]);
     let mut report = LoadReport {
@@ -116,7 +185,7 @@ pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Loaded> {
                 .notes
                 .push("gzip-compressed although the name does not end in .gz".into());
         }
-        inflated = gunzip(path, bytes)?;
+        inflated = gunzip(path, bytes, limits.max_inflated_bytes)?;
         &inflated
     } else if gz_ext {
         return Err(Error::parse(
@@ -151,10 +220,9 @@ pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Loaded> {
 }
 
 /// Largest inflated size accepted, so that a gzip bomb is an error rather than exhausted memory.
-const MAX_INFLATED_BYTES: u64 = 16 << 30;
 
 /// Inflates gzip data (all members) into memory.
-fn gunzip(path: &Path, bytes: &[u8]) -> Result<Vec<u8>> {
+fn gunzip(path: &Path, bytes: &[u8], max_inflated: u64) -> Result<Vec<u8>> {
     // The trailer's ISIZE is the inflated size mod 2^32: a good capacity hint, bounded by the
     // largest ratio deflate can reach (about 1032:1) so that a forged trailer cannot make us
     // allocate. Without the hint, read_to_end's doubling copies cost ~10% on the Dragon.
@@ -164,18 +232,17 @@ fn gunzip(path: &Path, bytes: &[u8]) -> Result<Vec<u8>> {
         .and_then(|at| bytes.get(at..))
         .and_then(|t| <[u8; 4]>::try_from(t).ok())
         .map_or(0, u32::from_le_bytes) as usize;
-    let hint = hint.min(bytes.len().saturating_mul(1032)).min(1 << 30);
+    let hint = hint
+        .min(bytes.len().saturating_mul(1032))
+        .min(1 << 30)
+        .min(max_inflated as usize);
     let mut out = Vec::with_capacity(hint);
-    let mut decoder = flate2::read::MultiGzDecoder::new(bytes).take(MAX_INFLATED_BYTES + 1);
+    let mut decoder = flate2::read::MultiGzDecoder::new(bytes).take(max_inflated + 1);
     decoder
         .read_to_end(&mut out)
         .map_err(|e| Error::parse(path, None, format!("bad gzip data: {e}")))?;
-    if out.len() as u64 > MAX_INFLATED_BYTES {
-        return Err(Error::parse(
-            path,
-            None,
-            format!("gzip data inflates to more than {MAX_INFLATED_BYTES} bytes"),
-        ));
+    if out.len() as u64 > max_inflated {
+        return Err(too_large(path, "the gzip data inflated", max_inflated));
     }
     Ok(out)
 }
