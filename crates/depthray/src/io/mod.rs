@@ -219,7 +219,6 @@ fn load_bytes_with(path: &Path, bytes: &[u8], limits: &LoadLimits) -> Result<Loa
     })
 }
 
-/// Largest inflated size accepted, so that a gzip bomb is an error rather than exhausted memory.
 
 /// Inflates gzip data (all members) into memory.
 fn gunzip(path: &Path, bytes: &[u8], max_inflated: u64) -> Result<Vec<u8>> {
