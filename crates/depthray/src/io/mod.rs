@@ -219,7 +219,6 @@ fn load_bytes_with(path: &Path, bytes: &[u8], limits: &LoadLimits) -> Result<Loa
     })
 }
 
-
 /// Inflates gzip data (all members) into memory.
 fn gunzip(path: &Path, bytes: &[u8], max_inflated: u64) -> Result<Vec<u8>> {
     // The trailer's ISIZE is the inflated size mod 2^32: a good capacity hint, bounded by the
