@@ -5,13 +5,16 @@
 //! | `naive` | [`naive`] | every ray against every triangle (paper's Algorithm 2); the oracle |
 //! | `enhanced` | [`enhanced`] | the paper's Algorithm 1, faithfully |
 //! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
+//! | `raster` | [`raster`] | exact rasterizer: fixed point, top-left rule, tiles in parallel |
 //!
 //! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
 //! [`crate::intersect::PreparedRay::intersect`] under the shared tie rule, so their images are
-//! identical bit for bit (depth and triangle id).
+//! identical bit for bit (depth and triangle id). How close each method is to `naive` is its
+//! [`Exactness`].
 
 pub mod enhanced;
 pub mod naive;
+pub mod raster;
 pub mod zbuffer_naive;
 
 use std::sync::Arc;
@@ -32,16 +35,37 @@ pub enum Method {
     Naive,
     Enhanced,
     ZbufferNaive,
+    Raster,
+}
+
+/// How a method's image relates to `naive`'s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Exactness {
+    /// Identical bit for bit: hit mask, triangle ids, depths.
+    Bitwise,
+    /// The same coverage except at exact ties: pixel centres within the rounding of the 3D
+    /// ray–triangle test (about 1e-5 px) of an edge or vertex, where another triangle (or none)
+    /// may be chosen, and surfaces at the same depth within f32 precision. Where both choose the
+    /// same triangle, depths agree within `depth_rel_tol` (relative; 0 means bit for bit).
+    Coverage { depth_rel_tol: f32 },
+    /// Misses pixels the surface covers, by design (`zbuffer-naive`).
+    Holes,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Naive, Method::Enhanced, Method::ZbufferNaive];
+    pub const ALL: [Method; 4] = [
+        Method::Naive,
+        Method::Enhanced,
+        Method::ZbufferNaive,
+        Method::Raster,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",
             Method::Enhanced => "enhanced",
             Method::ZbufferNaive => "zbuffer-naive",
+            Method::Raster => "raster",
         }
     }
 
@@ -58,10 +82,20 @@ impl Method {
             })
     }
 
-    /// Whether the method is exact (same image as `naive`). `zbuffer-naive` is not: it leaves
-    /// holes by design.
+    /// How the method's image relates to `naive`'s.
+    pub fn exactness(self) -> Exactness {
+        match self {
+            Method::Naive | Method::Enhanced => Exactness::Bitwise,
+            Method::ZbufferNaive => Exactness::Holes,
+            // Depth from the shared ray test of the winning triangle: bit-identical wherever
+            // the same triangle wins (see `raster`'s module docs).
+            Method::Raster => Exactness::Coverage { depth_rel_tol: 0.0 },
+        }
+    }
+
+    /// Whether the method gives `naive`'s image bit for bit ([`Exactness::Bitwise`]).
     pub fn is_exact(self) -> bool {
-        !matches!(self, Method::ZbufferNaive)
+        matches!(self.exactness(), Exactness::Bitwise)
     }
 }
 
@@ -117,6 +151,7 @@ impl Scene {
             Method::Naive => Box::new(naive::Naive::new(mesh.clone())),
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
+            Method::Raster => Box::new(raster::Raster::new(mesh.clone())),
         };
         Ok(Scene {
             mesh,

@@ -1,0 +1,203 @@
+//! The `raster` renderer: setup, tiles in parallel, and the resolve that writes depth from the
+//! shared ray–triangle test.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::frame::Frame;
+use super::setup::{setup_chunk, transform_vertices, Bins, Tiling};
+use super::tile::{raster, CountSink, Sink, TileRect, ZSink};
+use crate::camera::Camera;
+use crate::image::DepthImage;
+use crate::intersect::{Hit, PreparedRay};
+use crate::mesh::{BoundingSphere, Mesh};
+use crate::methods::{depth_value, Method, RenderOptions, Rendered, Renderer};
+use crate::stats::Stats;
+
+/// Tile side in pixels. A 32x32 tile's z-buffer (8 KiB of f64 keys, 4 KiB of ids) stays in L1.
+pub const TILE: usize = 32;
+/// Triangles per setup chunk (a rayon task; each chunk bins its own survivors).
+const TRI_CHUNK: usize = 1 << 14;
+/// Near plane, as a fraction of the farthest the mesh can be from the camera.
+const Z_NEAR_REL: f64 = 1e-6;
+
+pub struct Raster {
+    mesh: Arc<Mesh>,
+    sphere: Option<BoundingSphere>,
+}
+
+/// One view, set up and binned.
+struct Prepared {
+    frame: Frame,
+    tiling: Tiling,
+    bins: Vec<Bins>,
+}
+
+impl Raster {
+    pub fn new(mesh: Arc<Mesh>) -> Raster {
+        let sphere = mesh.bounding_sphere();
+        Raster { mesh, sphere }
+    }
+
+    fn prepare(&self, camera: &Camera, stride: u32) -> Prepared {
+        let z_near = match self.sphere {
+            Some(s) => {
+                let far = (camera.pose.center - s.center).length() + s.radius;
+                (Z_NEAR_REL * far).max(f64::MIN_POSITIVE)
+            }
+            None => 1.0,
+        };
+        let frame = Frame::new(camera, z_near);
+        let tiling = Tiling::new(camera.width, camera.height, TILE);
+        let verts = transform_vertices(&frame, &camera.pose, self.mesh.positions());
+        let bins = self
+            .mesh
+            .triangles()
+            .par_chunks(TRI_CHUNK)
+            .enumerate()
+            .map(|(c, tris)| {
+                setup_chunk(
+                    &frame,
+                    &camera.pose,
+                    &self.mesh,
+                    &verts,
+                    c * TRI_CHUNK,
+                    tris,
+                    tiling,
+                    stride,
+                )
+            })
+            .collect();
+        Prepared {
+            frame,
+            tiling,
+            bins,
+        }
+    }
+}
+
+impl Prepared {
+    fn rect(&self, t: usize) -> TileRect {
+        let tl = self.tiling.tile;
+        let (tx, ty) = (t % self.tiling.tiles_x, t / self.tiling.tiles_x);
+        TileRect {
+            u0: (tx * tl) as i64,
+            u1: ((tx + 1) * tl).min(self.frame.width as usize) as i64,
+            v0: (ty * tl) as i64,
+            v1: ((ty + 1) * tl).min(self.frame.height as usize) as i64,
+            tile: tl,
+        }
+    }
+
+    /// Every triangle binned to tile `t`, chunk by chunk (triangle order).
+    #[inline(always)]
+    fn raster_tile<S: Sink>(&self, t: usize, stride: u32, sink: &mut S) {
+        let r = self.rect(t);
+        for bin in &self.bins {
+            let items = &bin.items[bin.start[t] as usize..bin.start[t + 1] as usize];
+            for &i in items {
+                raster(&self.frame, &bin.setups[i as usize], &r, stride, sink);
+            }
+        }
+    }
+
+    /// Index into the tile-major buffers of pixel (u, v).
+    #[inline(always)]
+    fn slot(&self, u: usize, v: usize) -> usize {
+        let tl = self.tiling.tile;
+        let t = (v / tl) * self.tiling.tiles_x + u / tl;
+        t * tl * tl + (v % tl) * tl + u % tl
+    }
+}
+
+crate::simd_dispatch! {
+    /// The z-buffer pass over one tile, compiled per SIMD level (integer and f64 operations
+    /// only, no FMA contraction: every level gives the same keys and ids).
+    fn raster_tile_z(p: &Prepared, t: usize, stride: u32, key: &mut [f64], id: &mut [u32]) -> () {
+        p.raster_tile(t, stride, &mut ZSink { key, id })
+    }
+}
+
+impl Renderer for Raster {
+    fn method(&self) -> Method {
+        Method::Raster
+    }
+
+    fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
+        let stride = opts.row_stride.max(1);
+        let t0 = Instant::now();
+        let p = self.prepare(camera, stride);
+        let prepare_s = t0.elapsed().as_secs_f64();
+
+        let t1 = Instant::now();
+        let tt = p.tiling.tile * p.tiling.tile;
+        let mut key = vec![f64::INFINITY; p.tiling.count() * tt];
+        let mut id = vec![u32::MAX; p.tiling.count() * tt];
+        key.par_chunks_mut(tt)
+            .zip(id.par_chunks_mut(tt))
+            .enumerate()
+            .for_each(|(t, (key, id))| raster_tile_z(&p, t, stride, key, id));
+
+        // Resolve: the depth of the winner's ray test (bit-identical to the ray methods).
+        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+        let w = camera.width as usize;
+        let covered: u64 = image
+            .depth
+            .par_chunks_mut(w)
+            .zip(image.triangle_id.par_chunks_mut(w))
+            .enumerate()
+            .filter(|(v, _)| v % stride as usize == 0)
+            .map(|(v, (depth_row, id_row))| {
+                let mut n = 0;
+                for u in 0..w {
+                    let s = p.slot(u, v);
+                    let tri = id[s];
+                    if tri == u32::MAX {
+                        continue;
+                    }
+                    n += 1;
+                    let (uu, vv) = (u as u32, v as u32);
+                    let [p0, p1, p2] = self.mesh.corners(tri as usize);
+                    let ray = PreparedRay::new(&camera.ray(uu, vv));
+                    let t = ray
+                        .intersect(p0, p1, p2)
+                        .unwrap_or_else(|| p.frame.z_of_key(key[s]) as f32);
+                    let hit = Hit { t, triangle: tri };
+                    depth_row[u] = depth_value(camera, opts.depth, uu, vv, &hit);
+                    id_row[u] = tri as i32;
+                }
+                n
+            })
+            .sum();
+        let trace_s = t1.elapsed().as_secs_f64();
+        let stats = Stats {
+            rays: if opts.stats { covered } else { 0 },
+            hit_pixels: covered,
+            ray_triangle_tests: if opts.stats { covered } else { 0 },
+            fragments: if opts.stats { covered } else { 0 },
+            prepare_s,
+            trace_s,
+            ..Stats::default()
+        };
+        Rendered { image, stats }
+    }
+}
+
+/// Test instrumentation: how many triangles cover each pixel centre (row-major `H x W`), by
+/// the same setup, clipping and fill rule as the renderer. With the top-left rule, a closed
+/// tessellation covers every centre exactly once.
+#[doc(hidden)]
+pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
+    let r = Raster::new(mesh.clone());
+    let p = r.prepare(camera, 1);
+    let tt = p.tiling.tile * p.tiling.tile;
+    let mut count = vec![0u32; p.tiling.count() * tt];
+    count
+        .par_chunks_mut(tt)
+        .enumerate()
+        .for_each(|(t, count)| p.raster_tile(t, 1, &mut CountSink { count }));
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    (0..w * h).map(|i| count[p.slot(i % w, i / w)]).collect()
+}

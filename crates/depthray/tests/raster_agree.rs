@@ -1,0 +1,390 @@
+//! `raster` against `naive`, pixel by pixel: analytic scenes, a camera inside a closed sphere,
+//! triangles straddling the camera plane, and every mesh in `shared/meshes` at 256x256.
+//!
+//! `raster` is classified [`Exactness::Coverage`]: every pixel where the two differ must be an
+//! explained tie — the pixel centre lies within [`EDGE_TOL_PX`] of an edge of the triangle one
+//! of the two chose (the watertight 3D test in f32 and the 2D fixed-point test may round such a
+//! centre to different sides), or both hit surfaces whose depths differ by less than
+//! [`DEPTH_TIE_REL`]. Unexplained differences must be zero; where both choose the same
+//! triangle the depth must be identical bit for bit (`depth_rel_tol: 0`).
+
+use std::sync::Arc;
+
+use depthray::geom::DVec3;
+use depthray::methods::Exactness;
+use depthray::test_util::{
+    cuboid, icosphere, perturbed_icosphere, shared_mesh_files, shared_meshes_dir, square, stairs,
+};
+use depthray::views::ViewPreset;
+use depthray::{
+    Camera, DepthImage, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene,
+};
+
+/// A differing pixel closer than this (pixels) to an edge of a chosen triangle is a tie.
+const EDGE_TOL_PX: f64 = 1e-4;
+/// Two hits whose depths differ by less than this (relative) are a tie between surfaces.
+const DEPTH_TIE_REL: f64 = 1e-5;
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Tally {
+    compared: usize,
+    hits: usize,
+    edge_ties: usize,
+    depth_ties: usize,
+    unexplained: usize,
+    /// Largest edge distance among edge ties (pixels).
+    max_edge_px: f64,
+}
+
+impl std::ops::AddAssign for Tally {
+    fn add_assign(&mut self, o: Tally) {
+        self.compared += o.compared;
+        self.hits += o.hits;
+        self.edge_ties += o.edge_ties;
+        self.depth_ties += o.depth_ties;
+        self.unexplained += o.unexplained;
+        self.max_edge_px = self.max_edge_px.max(o.max_edge_px);
+    }
+}
+
+/// Distance in pixels from pixel (u, v)'s centre to the nearest edge line of triangle `tri`'s
+/// projection (for a point inside a triangle, the distance to its boundary).
+fn edge_distance_px(mesh: &Mesh, cam: &Camera, tri: i32, u: u32, v: u32) -> f64 {
+    if tri < 0 {
+        return f64::INFINITY;
+    }
+    let c = mesh
+        .corners(tri as usize)
+        .map(|p| cam.pose.camera_from_world(p.as_f64()));
+    let k = cam.intrinsics;
+    let (xc, yc) = cam.pixel_to_camera_xy(u, v);
+    let mut best = f64::INFINITY;
+    for (a, b) in [(c[0], c[1]), (c[1], c[2]), (c[2], c[0])] {
+        let d = match cam.projection {
+            Projection::Perspective => {
+                // The edge's plane through the camera centre, normal n: the projected line is
+                // n . ((x - cx)/fx, (y - cy)/fy, 1) = 0.
+                let n = a.cross(b);
+                let r = DVec3::new(xc, yc, 1.0);
+                let g = ((n.x / k.fx).powi(2) + (n.y / k.fy).powi(2)).sqrt();
+                n.dot(r).abs() / g
+            }
+            Projection::Orthographic => {
+                let (ax, ay) = (a.x * k.fx, a.y * k.fy);
+                let (bx, by) = (b.x * k.fx, b.y * k.fy);
+                let (px, py) = (xc * k.fx, yc * k.fy);
+                let (ex, ey) = (bx - ax, by - ay);
+                ((ex * (py - ay) - ey * (px - ax)) / (ex * ex + ey * ey).sqrt()).abs()
+            }
+        };
+        if d.is_finite() {
+            best = best.min(d);
+        }
+    }
+    best
+}
+
+/// Compares `raster` with `naive` on the rows `v % stride == 0`, depth kind `depth`.
+fn compare(mesh: &Arc<Mesh>, cam: &Camera, stride: u32, depth: DepthKind, what: &str) -> Tally {
+    let opts = RenderOptions {
+        depth,
+        stats: false,
+        row_stride: stride,
+    };
+    let naive = Scene::new(mesh.clone(), Method::Naive)
+        .unwrap()
+        .render(cam, &opts)
+        .unwrap()
+        .image;
+    let full = RenderOptions {
+        row_stride: 1,
+        ..opts.clone()
+    };
+    let raster = Scene::new(mesh.clone(), Method::Raster)
+        .unwrap()
+        .render(cam, &full)
+        .unwrap()
+        .image;
+    // Row sampling gives the same pixels on the sampled rows.
+    let sampled = Scene::new(mesh.clone(), Method::Raster)
+        .unwrap()
+        .render(cam, &opts)
+        .unwrap()
+        .image;
+    tally(mesh, cam, stride, &naive, &raster, &sampled, what)
+}
+
+fn tally(
+    mesh: &Mesh,
+    cam: &Camera,
+    stride: u32,
+    naive: &DepthImage,
+    raster: &DepthImage,
+    sampled: &DepthImage,
+    what: &str,
+) -> Tally {
+    let w = cam.width as usize;
+    let mut t = Tally::default();
+    for v in 0..cam.height as usize {
+        for u in 0..w {
+            let i = v * w + u;
+            if v % stride as usize != 0 {
+                assert_eq!(
+                    sampled.triangle_id[i], -1,
+                    "{what}: unsampled row {v} drawn"
+                );
+                continue;
+            }
+            assert!(
+                sampled.triangle_id[i] == raster.triangle_id[i]
+                    && sampled.depth[i].to_bits() == raster.depth[i].to_bits(),
+                "{what}: row sampling changed pixel ({u}, {v})"
+            );
+            t.compared += 1;
+            let (a, b) = (raster.triangle_id[i], naive.triangle_id[i]);
+            let (da, db) = (raster.depth[i], naive.depth[i]);
+            if a >= 0 {
+                t.hits += 1;
+            }
+            if a == b {
+                assert_eq!(
+                    da.to_bits(),
+                    db.to_bits(),
+                    "{what}: same triangle {a} at ({u}, {v}) but depth {da} vs {db}"
+                );
+                continue;
+            }
+            let (uu, vv) = (u as u32, v as u32);
+            let e =
+                edge_distance_px(mesh, cam, a, uu, vv).min(edge_distance_px(mesh, cam, b, uu, vv));
+            if std::env::var("RASTER_TIES").is_ok() {
+                eprintln!(
+                    "{what}: tie at ({u}, {v}): raster {a} {da}, naive {b} {db}, edge {e:.2e}, \
+                     corners {:?} / {:?}",
+                    (a >= 0).then(|| mesh.corners(a as usize)),
+                    (b >= 0).then(|| mesh.corners(b as usize))
+                );
+            }
+            if e <= EDGE_TOL_PX {
+                t.edge_ties += 1;
+                t.max_edge_px = t.max_edge_px.max(e);
+            } else if a >= 0 && b >= 0 && ((da - db).abs() as f64) <= DEPTH_TIE_REL * db as f64 {
+                t.depth_ties += 1;
+            } else {
+                t.unexplained += 1;
+                eprintln!(
+                    "{what}: unexplained at ({u}, {v}): raster {a} depth {da}, naive {b} depth \
+                     {db}, edge distance {e:.3e} px"
+                );
+            }
+        }
+    }
+    t
+}
+
+fn look(eye: [f64; 3], target: [f64; 3]) -> Pose {
+    Pose::look_at(
+        DVec3::from_array(eye),
+        DVec3::from_array(target),
+        DVec3::new(0.0, 1.0, 0.0),
+    )
+    .unwrap()
+}
+
+#[test]
+fn raster_is_classified_coverage_exact() {
+    assert_eq!(
+        Method::Raster.exactness(),
+        Exactness::Coverage { depth_rel_tol: 0.0 }
+    );
+    assert!(!Method::Raster.is_exact());
+    assert!(Method::Naive.is_exact() && Method::Enhanced.is_exact());
+    assert_eq!(Method::ZbufferNaive.exactness(), Exactness::Holes);
+    assert_eq!(Method::parse("raster").unwrap(), Method::Raster);
+}
+
+#[test]
+fn analytic_scenes_agree_with_naive_up_to_ties() {
+    let scenes = [
+        ("icosphere", icosphere(3, 1.0)),
+        ("stairs", stairs(5)),
+        ("box", cuboid([-1.0, -0.2, -3.0], [2.0, 0.2, 1.0])),
+        ("perturbed", perturbed_icosphere(2, 2.0, 0.1)),
+        ("square", square(1.0, 0.0)),
+    ];
+    let mut total = Tally::default();
+    for (name, mesh) in scenes {
+        let mesh = Arc::new(mesh);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            for view in ViewPreset::parse("fibonacci:5")
+                .unwrap()
+                .cameras(&mesh, 48, 40, projection, 40.0)
+                .unwrap()
+            {
+                for depth in [DepthKind::Z, DepthKind::Distance] {
+                    let what = format!("{name} {} {}", view.name, projection.name());
+                    let t = compare(&mesh, &view.camera, 1, depth, &what);
+                    assert_eq!(t.unexplained, 0, "{what}: {t:?}");
+                    total += t;
+                }
+            }
+        }
+    }
+    eprintln!("analytic scenes: {total:?}");
+    assert!(total.hits > 10_000);
+}
+
+#[test]
+fn camera_inside_closed_sphere_covers_every_pixel() {
+    let mesh = Arc::new(icosphere(3, 1.0));
+    let perturbed = Arc::new(perturbed_icosphere(3, 1.0, 0.05));
+    let mut total = Tally::default();
+    for mesh in [mesh, perturbed] {
+        for (k, view) in ViewPreset::parse("fibonacci:6")
+            .unwrap()
+            .directions(Default::default())
+            .iter()
+            .enumerate()
+        {
+            let eye = DVec3::new(0.01 * k as f64, -0.02, 0.015);
+            let pose = Pose::look_at(eye, eye - view.eye_dir, view.up).unwrap();
+            // Wide field of view: many triangles straddle the camera plane and get clipped.
+            let cam = Camera::perspective_fov(48, 40, 120.0, pose).unwrap();
+            let img = Scene::new(mesh.clone(), Method::Raster)
+                .unwrap()
+                .render(&cam, &RenderOptions::default())
+                .unwrap()
+                .image;
+            assert_eq!(img.hit_count(), 48 * 40, "pixels escaped the closed sphere");
+            let (lo, hi) = img.depth_range().unwrap();
+            assert!(lo > 0.0 && hi < 1.2, "depth range {lo}..{hi}");
+            let t = compare(&mesh, &cam, 1, DepthKind::Distance, "inside");
+            assert_eq!(t.unexplained, 0, "{t:?}");
+            total += t;
+        }
+    }
+    eprintln!("inside the sphere: {total:?}");
+}
+
+#[test]
+fn triangles_through_the_camera_plane_give_no_garbage() {
+    // Big triangles passing beside and behind the camera, a ground plane from under the camera
+    // to the horizon, and a triangle with a vertex exactly at the camera centre.
+    let mesh = Arc::new(
+        Mesh::new(
+            vec![
+                [-50.0, 1.0, -50.0],
+                [50.0, 1.0, -50.0],
+                [0.0, 1.0, 80.0],
+                [-0.5, -0.5, -3.0],
+                [0.7, -0.2, 4.0],
+                [0.1, 0.6, 5.0],
+                [0.0, 0.0, 0.0],
+                [1.0, -1.0, 3.0],
+                [-1.0, -1.0, 3.0],
+                [-3.0, -2.0, 1e-7],
+                [3.0, -2.0, -1e-7],
+                [0.0, 2.0, 6.0],
+            ],
+            vec![[0, 1, 2], [3, 4, 5], [6, 7, 8], [9, 10, 11]],
+        )
+        .unwrap(),
+    );
+    let identity = Pose::from_matrix([
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+    .unwrap();
+    let mut total = Tally::default();
+    for fov in [40.0, 90.0, 150.0] {
+        let cam = Camera::perspective_fov(64, 48, fov, identity).unwrap();
+        let t = compare(&mesh, &cam, 1, DepthKind::Z, &format!("plane fov {fov}"));
+        assert_eq!(t.unexplained, 0, "{t:?}");
+        assert!(t.hits > 0);
+        total += t;
+    }
+    let ortho = Camera::orthographic(64, 48, -2.0, 2.0, -1.5, 1.5, identity).unwrap();
+    let t = compare(&mesh, &ortho, 1, DepthKind::Z, "plane ortho");
+    assert_eq!(t.unexplained, 0, "{t:?}");
+    total += t;
+    eprintln!("camera-plane triangles: {total:?}");
+    // Nothing is ever drawn behind the camera or at a non-positive depth.
+    let img = Scene::new(mesh.clone(), Method::Raster)
+        .unwrap()
+        .render(
+            &Camera::perspective_fov(64, 48, 150.0, identity).unwrap(),
+            &RenderOptions::default(),
+        )
+        .unwrap()
+        .image;
+    assert!(img.depth.iter().all(|&d| d > 0.0 && !d.is_nan()));
+    let _ = look([0.0, 0.0, 1.0], [0.0, 0.0, 0.0]);
+}
+
+const SIZE: u32 = 256;
+/// Naive tests per view before rows are sampled (as in `shared_meshes_agree.rs`).
+const NAIVE_BUDGET: f64 = 3e8;
+
+fn stride_for(triangles: usize, budget: f64) -> u32 {
+    ((triangles as f64 * (SIZE * SIZE) as f64 / budget).ceil() as u32).clamp(1, SIZE / 4)
+}
+
+#[test]
+fn every_shared_mesh_agrees_with_naive_up_to_ties() {
+    let files = shared_mesh_files();
+    if shared_meshes_dir().is_none() {
+        return;
+    }
+    assert!(files.len() >= 20, "expected the 20 shared meshes");
+    let mut total = Tally::default();
+    // RASTER_MESH=substring restricts the run (with RASTER_TIES=1 to list every tie).
+    let only = std::env::var("RASTER_MESH").unwrap_or_default();
+    for path in files {
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if !name.contains(&only) {
+            continue;
+        }
+        let mesh = Arc::new(depthray::io::load(&path).unwrap().mesh);
+        let tris = mesh.num_triangles();
+        let mut views = vec![(
+            ViewPreset::Front
+                .cameras(&mesh, SIZE, SIZE, Projection::Perspective, 40.0)
+                .unwrap()
+                .remove(0),
+            stride_for(tris, NAIVE_BUDGET * 4.0),
+        )];
+        let fib = ViewPreset::Fibonacci(3);
+        for (k, projection) in [
+            Projection::Perspective,
+            Projection::Orthographic,
+            Projection::Perspective,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let view = fib.cameras(&mesh, SIZE, SIZE, projection, 40.0).unwrap()[k].clone();
+            views.push((view, stride_for(tris, NAIVE_BUDGET)));
+        }
+        let mut per_mesh = Tally::default();
+        for (view, stride) in views {
+            let what = format!("{name} {} {}", view.name, view.camera.projection.name());
+            let t = compare(&mesh, &view.camera, stride, DepthKind::Z, &what);
+            per_mesh += t;
+        }
+        eprintln!(
+            "{name:55} compared {:7} hits {:7} edge ties {:3} (max {:.1e} px) depth ties {:3} \
+             unexplained {}",
+            per_mesh.compared,
+            per_mesh.hits,
+            per_mesh.edge_ties,
+            per_mesh.max_edge_px,
+            per_mesh.depth_ties,
+            per_mesh.unexplained
+        );
+        total += per_mesh;
+    }
+    eprintln!("all shared meshes: {total:?}");
+    assert_eq!(total.unexplained, 0, "{total:?}");
+}
