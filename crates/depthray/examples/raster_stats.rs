@@ -1,7 +1,7 @@
 //! Times `raster` per view (20 `fibonacci` views at 256², one at 1024²) and checks it against
 //! `naive` on sampled rows while it times.
 //!
-//! `cargo run --release --example raster_stats -- MESH [--views N] [--big SIZE]`
+//! `cargo run --release --example raster_stats -- MESH [--views N] [--big SIZE] [--no-check]`
 //! (without MESH: the shared Bunny, or an icosphere when the shared meshes are absent).
 //! Each time is the best of 3 renders after a warm-up render, on all cores (rayon's pool).
 
@@ -65,11 +65,13 @@ fn main() {
     let mut views = 20usize;
     let mut big = 1024u32;
     let mut path = None;
+    let mut verify = true;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--views" => views = it.next().and_then(|s| s.parse().ok()).expect("--views N"),
             "--big" => big = it.next().and_then(|s| s.parse().ok()).expect("--big SIZE"),
+            "--no-check" => verify = false,
             p => path = Some(std::path::PathBuf::from(p)),
         }
     }
@@ -113,7 +115,7 @@ fn main() {
             st.trace_s * 1e3,
             st.fragments
         );
-        if k == 0 {
+        if k == 0 && verify {
             let (diff, compared, stride) = check(&mesh, &raster, &view.camera);
             println!(
                 "     vs naive (every {stride}. row): {diff} of {compared} pixels differ (ties)"
@@ -140,6 +142,8 @@ fn main() {
         st.trace_s * 1e3,
         st.fragments
     );
-    let (diff, compared, stride) = check(&mesh, &raster, &cam);
-    println!("     vs naive (every {stride}. row): {diff} of {compared} pixels differ (ties)");
+    if verify {
+        let (diff, compared, stride) = check(&mesh, &raster, &cam);
+        println!("     vs naive (every {stride}. row): {diff} of {compared} pixels differ (ties)");
+    }
 }

@@ -125,11 +125,15 @@ impl Frame {
     #[inline(always)]
     pub fn snap(&self, p: DVec3) -> ([i32; 2], f64) {
         let (xs, ys, key) = match self.projection {
-            Projection::Perspective => (
-                self.fx * p.x / p.z + self.cx,
-                self.fy * p.y / p.z + self.cy,
-                -1.0 / p.z,
-            ),
+            // One division per vertex (this runs on every vertex of every view).
+            Projection::Perspective => {
+                let iz = 1.0 / p.z;
+                (
+                    self.fx * p.x * iz + self.cx,
+                    self.fy * p.y * iz + self.cy,
+                    -iz,
+                )
+            }
             Projection::Orthographic => (self.fx * p.x + self.cx, self.fy * p.y + self.cy, p.z),
         };
         let s = self.one as f64;

@@ -13,7 +13,7 @@
 //!    clipped in camera space (Sutherland–Hodgman) and fan-triangulated.
 //! 3. [`setup`]: triangles whose bounding box holds no pixel centre are dropped at once (most of
 //!    them on dense meshes); the others get their oriented fixed-point corners and a depth plane,
-//!    and are binned to [`render::TILE`]-pixel square tiles.
+//!    and are binned to [`setup::TILE`]-pixel square tiles.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two

@@ -1,13 +1,13 @@
 //! The `raster` renderer: setup, tiles in parallel, and the resolve that writes depth from the
 //! shared ray–triangle test.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use super::frame::Frame;
-use super::setup::{setup_chunk, transform_vertices, Bins, Tiling};
+use super::setup::{setup_chunk, transform_vertices, Bins, Setup, Tiling, Vertices, TILE};
 use super::tile::{raster, CountSink, Sink, TileRect, ZSink};
 use crate::camera::Camera;
 use crate::image::DepthImage;
@@ -16,8 +16,6 @@ use crate::mesh::{BoundingSphere, Mesh};
 use crate::methods::{depth_value, Method, RenderOptions, Rendered, Renderer};
 use crate::stats::Stats;
 
-/// Tile side in pixels. A 32x32 tile's z-buffer (8 KiB of f64 keys, 4 KiB of ids) stays in L1.
-pub const TILE: usize = 32;
 /// Triangles per setup chunk (a rayon task; each chunk bins its own survivors).
 const TRI_CHUNK: usize = 1 << 14;
 /// Near plane, as a fraction of the farthest the mesh can be from the camera.
@@ -26,22 +24,62 @@ const Z_NEAR_REL: f64 = 1e-6;
 pub struct Raster {
     mesh: Arc<Mesh>,
     sphere: Option<BoundingSphere>,
+    /// Buffers reused from view to view (one per concurrent render). Dead end: allocating
+    /// them per view cost a page fault per 4 KiB of fresh memory — tens of MB of setups per
+    /// Dragon view at 1024², a large share of the render.
+    scratch: Mutex<Vec<Scratch>>,
+}
+
+/// Per-view buffers, kept between renders.
+#[derive(Default)]
+struct Scratch {
+    verts: Vertices,
+    bins: Vec<Bins>,
+    tmp: Vec<Vec<Setup>>,
+    key: Vec<f64>,
+    id: Vec<u32>,
 }
 
 /// One view, set up and binned.
-struct Prepared {
+struct Prepared<'a> {
     frame: Frame,
     tiling: Tiling,
-    bins: Vec<Bins>,
+    bins: &'a [Bins],
 }
 
 impl Raster {
     pub fn new(mesh: Arc<Mesh>) -> Raster {
         let sphere = mesh.bounding_sphere();
-        Raster { mesh, sphere }
+        Raster {
+            mesh,
+            sphere,
+            scratch: Mutex::new(Vec::new()),
+        }
     }
 
-    fn prepare(&self, camera: &Camera, stride: u32) -> Prepared {
+    fn take_scratch(&self) -> Scratch {
+        self.scratch
+            .lock()
+            .map(|mut s| s.pop())
+            .ok()
+            .flatten()
+            .unwrap_or_default()
+    }
+
+    fn give_scratch(&self, s: Scratch) {
+        if let Ok(mut pool) = self.scratch.lock() {
+            pool.push(s);
+        }
+    }
+
+    fn prepare<'a>(
+        &self,
+        camera: &Camera,
+        stride: u32,
+        verts: &mut Vertices,
+        bins: &'a mut Vec<Bins>,
+        tmp: &mut Vec<Vec<Setup>>,
+    ) -> Prepared<'a> {
         let z_near = match self.sphere {
             Some(s) => {
                 let far = (camera.pose.center - s.center).length() + s.radius;
@@ -50,26 +88,33 @@ impl Raster {
             None => 1.0,
         };
         let frame = Frame::new(camera, z_near);
-        let tiling = Tiling::new(camera.width, camera.height, TILE);
-        let verts = transform_vertices(&frame, &camera.pose, self.mesh.positions());
-        let bins = self
-            .mesh
+        let tiling = Tiling::new(camera.width, camera.height);
+        transform_vertices(&frame, &camera.pose, self.mesh.positions(), verts);
+        let verts = &*verts;
+        let chunks = self.mesh.num_triangles().div_ceil(TRI_CHUNK);
+        bins.resize_with(chunks, Default::default);
+        tmp.resize_with(chunks, Vec::new);
+        self.mesh
             .triangles()
             .par_chunks(TRI_CHUNK)
+            .zip(bins.par_iter_mut())
+            .zip(tmp.par_iter_mut())
             .enumerate()
-            .map(|(c, tris)| {
+            .for_each(|(c, ((tris, bin), tmp))| {
                 setup_chunk(
                     &frame,
                     &camera.pose,
                     &self.mesh,
-                    &verts,
+                    verts,
                     c * TRI_CHUNK,
                     tris,
                     tiling,
                     stride,
+                    bin,
+                    tmp,
                 )
-            })
-            .collect();
+            });
+        let bins = &bins[..chunks];
         Prepared {
             frame,
             tiling,
@@ -78,16 +123,15 @@ impl Raster {
     }
 }
 
-impl Prepared {
+impl Prepared<'_> {
     fn rect(&self, t: usize) -> TileRect {
-        let tl = self.tiling.tile;
+        let tl = TILE;
         let (tx, ty) = (t % self.tiling.tiles_x, t / self.tiling.tiles_x);
         TileRect {
             u0: (tx * tl) as i64,
             u1: ((tx + 1) * tl).min(self.frame.width as usize) as i64,
             v0: (ty * tl) as i64,
             v1: ((ty + 1) * tl).min(self.frame.height as usize) as i64,
-            tile: tl,
         }
     }
 
@@ -95,10 +139,9 @@ impl Prepared {
     #[inline(always)]
     fn raster_tile<S: Sink>(&self, t: usize, stride: u32, sink: &mut S) {
         let r = self.rect(t);
-        for bin in &self.bins {
-            let items = &bin.items[bin.start[t] as usize..bin.start[t + 1] as usize];
-            for &i in items {
-                raster(&self.frame, &bin.setups[i as usize], &r, stride, sink);
+        for bin in self.bins {
+            for s in &bin.setups[bin.start[t] as usize..bin.start[t + 1] as usize] {
+                raster(&self.frame, s, &r, stride, sink);
             }
         }
     }
@@ -106,7 +149,7 @@ impl Prepared {
     /// Index into the tile-major buffers of pixel (u, v).
     #[inline(always)]
     fn slot(&self, u: usize, v: usize) -> usize {
-        let tl = self.tiling.tile;
+        let tl = TILE;
         let t = (v / tl) * self.tiling.tiles_x + u / tl;
         t * tl * tl + (v % tl) * tl + u % tl
     }
@@ -128,13 +171,23 @@ impl Renderer for Raster {
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
         let stride = opts.row_stride.max(1);
         let t0 = Instant::now();
-        let p = self.prepare(camera, stride);
+        let mut sc = self.take_scratch();
+        let Scratch {
+            verts,
+            bins,
+            tmp,
+            key,
+            id,
+        } = &mut sc;
+        let p = self.prepare(camera, stride, verts, bins, tmp);
         let prepare_s = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let tt = p.tiling.tile * p.tiling.tile;
-        let mut key = vec![f64::INFINITY; p.tiling.count() * tt];
-        let mut id = vec![u32::MAX; p.tiling.count() * tt];
+        let tt = TILE * TILE;
+        key.clear();
+        key.resize(p.tiling.count() * tt, f64::INFINITY);
+        id.clear();
+        id.resize(p.tiling.count() * tt, u32::MAX);
         key.par_chunks_mut(tt)
             .zip(id.par_chunks_mut(tt))
             .enumerate()
@@ -151,26 +204,31 @@ impl Renderer for Raster {
             .filter(|(v, _)| v % stride as usize == 0)
             .map(|(v, (depth_row, id_row))| {
                 let mut n = 0;
-                for u in 0..w {
-                    let s = p.slot(u, v);
-                    let tri = id[s];
-                    if tri == u32::MAX {
-                        continue;
+                for tx in 0..p.tiling.tiles_x {
+                    let base = p.slot(tx * TILE, v);
+                    let (lo, hi) = (tx * TILE, ((tx + 1) * TILE).min(w));
+                    for u in lo..hi {
+                        let s = base + (u - lo);
+                        let tri = id[s];
+                        if tri == u32::MAX {
+                            continue;
+                        }
+                        n += 1;
+                        let (uu, vv) = (u as u32, v as u32);
+                        let [p0, p1, p2] = self.mesh.corners(tri as usize);
+                        let ray = PreparedRay::new(&camera.ray(uu, vv));
+                        let t = ray
+                            .intersect(p0, p1, p2)
+                            .unwrap_or_else(|| p.frame.z_of_key(key[s]) as f32);
+                        let hit = Hit { t, triangle: tri };
+                        depth_row[u] = depth_value(camera, opts.depth, uu, vv, &hit);
+                        id_row[u] = tri as i32;
                     }
-                    n += 1;
-                    let (uu, vv) = (u as u32, v as u32);
-                    let [p0, p1, p2] = self.mesh.corners(tri as usize);
-                    let ray = PreparedRay::new(&camera.ray(uu, vv));
-                    let t = ray
-                        .intersect(p0, p1, p2)
-                        .unwrap_or_else(|| p.frame.z_of_key(key[s]) as f32);
-                    let hit = Hit { t, triangle: tri };
-                    depth_row[u] = depth_value(camera, opts.depth, uu, vv, &hit);
-                    id_row[u] = tri as i32;
                 }
                 n
             })
             .sum();
+        self.give_scratch(sc);
         let trace_s = t1.elapsed().as_secs_f64();
         let stats = Stats {
             rays: if opts.stats { covered } else { 0 },
@@ -191,8 +249,9 @@ impl Renderer for Raster {
 #[doc(hidden)]
 pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
     let r = Raster::new(mesh.clone());
-    let p = r.prepare(camera, 1);
-    let tt = p.tiling.tile * p.tiling.tile;
+    let mut sc = Scratch::default();
+    let p = r.prepare(camera, 1, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
+    let tt = TILE * TILE;
     let mut count = vec![0u32; p.tiling.count() * tt];
     count
         .par_chunks_mut(tt)

@@ -14,6 +14,7 @@ use crate::mesh::Mesh;
 pub const CLIPPED: i32 = i32::MIN;
 
 /// Every vertex of the mesh in the fixed-point frame.
+#[derive(Default)]
 pub struct Vertices {
     /// Snapped screen position, or `[CLIPPED, 0]`.
     pub xy: Vec<[i32; 2]>,
@@ -30,9 +31,11 @@ pub fn to_camera(pose: &Pose, p: [f32; 3]) -> DVec3 {
 
 const VERTEX_CHUNK: usize = 1 << 14;
 
-pub fn transform_vertices(frame: &Frame, pose: &Pose, positions: &[[f32; 3]]) -> Vertices {
-    let mut xy = vec![[0i32; 2]; positions.len()];
-    let mut key = vec![0f64; positions.len()];
+/// Fills `v` (its buffers reused across views) with every vertex of `positions`.
+pub fn transform_vertices(frame: &Frame, pose: &Pose, positions: &[[f32; 3]], v: &mut Vertices) {
+    let Vertices { xy, key } = v;
+    xy.resize(positions.len(), [0; 2]);
+    key.resize(positions.len(), 0.0);
     xy.par_chunks_mut(VERTEX_CHUNK)
         .zip(key.par_chunks_mut(VERTEX_CHUNK))
         .zip(positions.par_chunks(VERTEX_CHUNK))
@@ -46,10 +49,14 @@ pub fn transform_vertices(frame: &Frame, pose: &Pose, positions: &[[f32; 3]]) ->
                 }
             }
         });
-    Vertices { xy, key }
 }
 
 /// A triangle ready to rasterize: at least one pixel centre lies in its bounding box.
+/// 64 bytes, one cache line: the raster pass streams these, and the setup pass writes one per
+/// surviving triangle (most of the Dragon's at 1024²). Dead end: clamping interpolated keys to
+/// the corner range cost 16 more bytes per setup and changed nothing measurable (at a covered
+/// centre the f64 plane is a convex combination up to ~1e-9 of the key range, even for
+/// slivers of snapped area 2^-33 px²).
 #[derive(Clone, Copy, Debug)]
 pub struct Setup {
     /// Fixed-point corners, ordered so that the doubled signed area
@@ -59,9 +66,6 @@ pub struct Setup {
     /// Depth-key plane `[c, a, b]`: `key(u, v) = (c + b*(v - v0)) + a*(u - u0)` at pixel
     /// centres, in pixel steps from the bounding box's first centre `(u0, v0)`.
     pub plane: [f64; 3],
-    /// Smallest and largest corner key: interpolated keys are clamped to them.
-    pub key_lo: f64,
-    pub key_hi: f64,
     /// Pixel centres in the bounding box, clamped to the image, inclusive.
     pub u0: u16,
     pub u1: u16,
@@ -126,8 +130,6 @@ pub fn setup(
         x,
         y,
         plane: [c, a, b],
-        key_lo: k[0].min(k[1]).min(k[2]),
-        key_hi: k[0].max(k[1]).max(k[2]),
         u0: u0 as u16,
         u1: u1 as u16,
         v0: v0 as u16,
@@ -136,28 +138,37 @@ pub fn setup(
     })
 }
 
-/// The set-up triangles of one chunk of the mesh, binned: tile `t` holds
-/// `items[start[t]..start[t + 1]]`, indices into `setups`, in triangle order.
+/// The set-up triangles of one chunk of the mesh, binned: tile `t` rasterizes
+/// `setups[start[t]..start[t + 1]]`, in triangle order. A triangle overlapping several tiles
+/// is copied into each (most overlap one): the raster pass then streams through memory.
+///
+/// Dead end: binning indices into one `Vec<Setup>` instead of copies left the raster pass
+/// waiting on a cache miss per triangle (half its time, by `perf annotate`).
+#[derive(Default)]
 pub struct Bins {
-    pub setups: Vec<Setup>,
     pub start: Vec<u32>,
-    pub items: Vec<u32>,
+    pub setups: Vec<Setup>,
+    /// Scratch of the counting sort.
+    cursor: Vec<u32>,
 }
 
-/// Screen tiling: `tile` px squares, `tiles_x` by `tiles_y`.
+/// Tile side in pixels: a constant power of two, so tile arithmetic is shifts and masks (a
+/// run-time tile size put `div` instructions in the per-pixel resolve). A 32x32 tile's
+/// z-buffer (8 KiB of f64 keys, 4 KiB of ids) stays in L1.
+pub const TILE: usize = 32;
+
+/// Screen tiling: [`TILE`] px squares, `tiles_x` by `tiles_y`.
 #[derive(Clone, Copy, Debug)]
 pub struct Tiling {
-    pub tile: usize,
     pub tiles_x: usize,
     pub tiles_y: usize,
 }
 
 impl Tiling {
-    pub fn new(width: u32, height: u32, tile: usize) -> Tiling {
+    pub fn new(width: u32, height: u32) -> Tiling {
         Tiling {
-            tile,
-            tiles_x: (width as usize).div_ceil(tile),
-            tiles_y: (height as usize).div_ceil(tile),
+            tiles_x: (width as usize).div_ceil(TILE),
+            tiles_y: (height as usize).div_ceil(TILE),
         }
     }
     pub fn count(&self) -> usize {
@@ -165,7 +176,8 @@ impl Tiling {
     }
 }
 
-/// Sets up and bins triangles `first..first + tris.len()` of `mesh`.
+/// Sets up and bins triangles `first..first + tris.len()` of `mesh` into `bins`, reusing its
+/// buffers (`tmp` holds the survivors in triangle order before the counting sort).
 #[allow(clippy::too_many_arguments)]
 pub fn setup_chunk(
     frame: &Frame,
@@ -176,38 +188,44 @@ pub fn setup_chunk(
     tris: &[[u32; 3]],
     tiling: Tiling,
     stride: u32,
-) -> Bins {
-    let mut setups = Vec::new();
+    bins: &mut Bins,
+    tmp: &mut Vec<Setup>,
+) {
+    tmp.clear();
     for (j, t) in tris.iter().enumerate() {
         let index = (first + j) as u32;
         let xy = t.map(|k| verts.xy[k as usize]);
         if xy.iter().any(|p| p[0] == CLIPPED) {
             let corners = t.map(|k| to_camera(pose, mesh.positions()[k as usize]));
             let poly = clip_triangle(frame, corners);
-            let snapped: Vec<([i32; 2], f64)> =
-                poly.p[..poly.len].iter().map(|&p| frame.snap(p)).collect();
+            let mut snapped = [([0i32; 2], 0f64); super::clip::MAX_POLY];
+            for (s, p) in snapped.iter_mut().zip(&poly.p[..poly.len]) {
+                *s = frame.snap(*p);
+            }
             for i in 1..poly.len.saturating_sub(1) {
                 let (a, b, c) = (snapped[0], snapped[i], snapped[i + 1]);
                 if let Some(s) = setup(frame, [a.0, b.0, c.0], [a.1, b.1, c.1], index, stride) {
-                    setups.push(s);
+                    tmp.push(s);
                 }
             }
             continue;
         }
         let key = t.map(|k| verts.key[k as usize]);
         if let Some(s) = setup(frame, xy, key, index, stride) {
-            setups.push(s);
+            tmp.push(s);
         }
     }
     // Counting sort by tile.
-    let tl = tiling.tile;
-    let mut start = vec![0u32; tiling.count() + 1];
+    let tl = TILE;
+    let start = &mut bins.start;
+    start.clear();
+    start.resize(tiling.count() + 1, 0);
     let tiles_of = |s: &Setup| {
         let (tx0, tx1) = (s.u0 as usize / tl, s.u1 as usize / tl);
         let (ty0, ty1) = (s.v0 as usize / tl, s.v1 as usize / tl);
         (ty0..=ty1).flat_map(move |ty| (tx0..=tx1).map(move |tx| ty * tiling.tiles_x + tx))
     };
-    for s in &setups {
+    for s in tmp.iter() {
         for t in tiles_of(s) {
             start[t + 1] += 1;
         }
@@ -215,17 +233,18 @@ pub fn setup_chunk(
     for t in 0..tiling.count() {
         start[t + 1] += start[t];
     }
-    let mut cursor = start.clone();
-    let mut items = vec![0u32; start[tiling.count()] as usize];
-    for (i, s) in setups.iter().enumerate() {
-        for t in tiles_of(s) {
-            items[cursor[t] as usize] = i as u32;
-            cursor[t] += 1;
-        }
+    let total = start[tiling.count()] as usize;
+    bins.cursor.clear();
+    bins.cursor.extend_from_slice(&start[..tiling.count()]);
+    bins.setups.clear();
+    // Fill with copies of the first setup, then overwrite every slot.
+    if let Some(first) = tmp.first() {
+        bins.setups.resize(total, *first);
     }
-    Bins {
-        setups,
-        start,
-        items,
+    for s in tmp.iter() {
+        for t in tiles_of(s) {
+            bins.setups[bins.cursor[t] as usize] = *s;
+            bins.cursor[t] += 1;
+        }
     }
 }

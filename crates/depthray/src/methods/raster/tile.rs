@@ -14,7 +14,7 @@
 //! Implemented as a bias of -1 on the other edges: covered iff `E + bias >= 0` for all three.
 
 use super::frame::Frame;
-use super::setup::Setup;
+use super::setup::{Setup, TILE};
 
 /// What the rasterizer does with a covered pixel centre.
 pub trait Sink {
@@ -52,14 +52,13 @@ impl Sink for CountSink<'_> {
     }
 }
 
-/// A tile: pixel columns `u0..u1`, rows `v0..v1`, local rows `tile` pixels wide.
+/// A tile: pixel columns `u0..u1`, rows `v0..v1`, local rows [`TILE`] pixels wide.
 #[derive(Clone, Copy, Debug)]
 pub struct TileRect {
     pub u0: i64,
     pub u1: i64,
     pub v0: i64,
     pub v1: i64,
-    pub tile: usize,
 }
 
 /// Rasterizes `s` over the rows `v % stride == 0` of tile `r`.
@@ -93,11 +92,11 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
     let mut v = va;
     while v < vb {
         let row_key = c + b * (v - sv0) as f64;
-        let row = (v - r.v0) as usize * r.tile;
+        let row = (v - r.v0) as usize * TILE;
         let mut e = e_row;
         for u in ua..ub {
             if (e[0] | e[1] | e[2]) >= 0 {
-                let key = (row_key + a * (u - su0) as f64).clamp(s.key_lo, s.key_hi);
+                let key = row_key + a * (u - su0) as f64;
                 sink.fragment(row + (u - r.u0) as usize, key, s.index);
             }
             for k in 0..3 {

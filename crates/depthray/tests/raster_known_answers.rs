@@ -1,0 +1,351 @@
+//! `raster` known answers: a square at a known distance, a unit cube along an axis, the top-left
+//! rule covering every pixel centre of a tessellation exactly once, SIMD levels, statistics.
+
+use std::sync::Arc;
+
+use depthray::geom::DVec3;
+use depthray::methods::raster::coverage_counts;
+use depthray::test_util::{hash01, icosphere, square, unit_cube};
+use depthray::views::ViewPreset;
+use depthray::{Camera, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene};
+
+fn identity() -> Pose {
+    Pose::from_matrix([
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+    .unwrap()
+}
+
+fn raster(mesh: &Arc<Mesh>, cam: &Camera, depth: DepthKind) -> depthray::DepthImage {
+    Scene::new(mesh.clone(), Method::Raster)
+        .unwrap()
+        .render(
+            cam,
+            &RenderOptions {
+                depth,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+        .image
+}
+
+#[test]
+fn square_at_known_distance_perspective_and_orthographic() {
+    let mesh = Arc::new(square(1.0, 4.0));
+    let persp = Camera::perspective_fov(64, 48, 60.0, identity()).unwrap();
+    let ortho = Camera::orthographic(64, 48, -2.0, 2.0, -1.5, 1.5, identity()).unwrap();
+    for cam in [persp, ortho] {
+        let z = raster(&mesh, &cam, DepthKind::Z);
+        let d = raster(&mesh, &cam, DepthKind::Distance);
+        let mut hits = 0;
+        for v in 0..cam.height {
+            for u in 0..cam.width {
+                let i = (v * cam.width + u) as usize;
+                let (xc, yc) = cam.pixel_to_camera_xy(u, v);
+                let (x, y) = match cam.projection {
+                    Projection::Perspective => (xc * 4.0, yc * 4.0),
+                    Projection::Orthographic => (xc, yc),
+                };
+                if x.abs() < 1.0 - 1e-6 && y.abs() < 1.0 - 1e-6 {
+                    hits += 1;
+                    assert!(
+                        (z.depth[i] - 4.0).abs() <= 4.0 * f32::EPSILON,
+                        "{}",
+                        z.depth[i]
+                    );
+                    let expect = match cam.projection {
+                        Projection::Perspective => 4.0 * (xc * xc + yc * yc + 1.0).sqrt(),
+                        Projection::Orthographic => 4.0,
+                    };
+                    assert!(((d.depth[i] as f64) - expect).abs() < 1e-5);
+                    assert!(z.triangle_id[i] == 0 || z.triangle_id[i] == 1);
+                } else if x.abs() > 1.0 + 1e-6 || y.abs() > 1.0 + 1e-6 {
+                    assert!(z.depth[i].is_infinite() && z.triangle_id[i] == -1);
+                }
+            }
+        }
+        assert!(hits > 100, "only {hits} hits");
+    }
+}
+
+#[test]
+fn unit_cube_along_axis() {
+    let mesh = Arc::new(unit_cube());
+    let pose = Pose::look_at(
+        DVec3::new(0.0, 0.0, 3.0),
+        DVec3::default(),
+        DVec3::new(0.0, 1.0, 0.0),
+    )
+    .unwrap();
+    let cam = Camera::perspective_fov(32, 32, 40.0, pose).unwrap();
+    let img = raster(&mesh, &cam, DepthKind::Z);
+    assert!((img.depth[16 * 32 + 16] - 2.5).abs() < 1e-6);
+    let n = (0..32)
+        .filter(|u| img.depth[16 * 32 + u].is_finite())
+        .count();
+    let expect = 32.0 * (0.2 / 20f64.to_radians().tan());
+    assert!((n as f64 - expect).abs() <= 1.0, "{n} vs {expect}");
+    assert!(img
+        .depth
+        .iter()
+        .filter(|d| d.is_finite())
+        .all(|&d| (d - 2.5).abs() < 1e-5));
+    // Orthographic along +x: the face x = -0.5 at 2r - 0.5 from the image plane.
+    let ortho = Camera::fit(
+        mesh.bounding_sphere().unwrap(),
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::new(0.0, 1.0, 0.0),
+        40,
+        40,
+        Projection::Orthographic,
+        40.0,
+    )
+    .unwrap();
+    let img = raster(&mesh, &ortho, DepthKind::Z);
+    let side = (0..40)
+        .filter(|&u| img.depth[20 * 40 + u].is_finite())
+        .count();
+    assert!((side as f64 - 40.0 / 3f64.sqrt()).abs() <= 1.0, "{side}");
+    let r = 3f64.sqrt() / 2.0;
+    for &d in img.depth.iter().filter(|d| d.is_finite()) {
+        assert!(((d as f64) - (2.0 * r - 0.5)).abs() < 1e-5, "{d}");
+    }
+}
+
+/// A `n x n` grid of quads with corners at `corner(i, j)`, each split along a pseudo-random
+/// diagonal, with vertices shared between neighbours.
+fn grid(n: usize, corner: impl Fn(usize, usize) -> [f32; 3]) -> Mesh {
+    let mut p = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            p.push(corner(i, j));
+        }
+    }
+    let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut t = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            if hash01((j * n + i) as u64) < 0.5 {
+                t.extend([[a, b, c], [a, c, d]]);
+            } else {
+                t.extend([[a, b, d], [b, c, d]]);
+            }
+        }
+    }
+    Mesh::new(p, t).unwrap()
+}
+
+/// Asserts every pixel centre strictly inside the grid's outline is covered exactly once, and
+/// none outside it more than once.
+fn assert_covered_once(mesh: &Mesh, cam: &Camera, inside: impl Fn(u32, u32) -> bool, what: &str) {
+    let counts = coverage_counts(&Arc::new(mesh.clone()), cam);
+    let mut interior = 0;
+    for v in 0..cam.height {
+        for u in 0..cam.width {
+            let c = counts[(v * cam.width + u) as usize];
+            assert!(c <= 1, "{what}: pixel ({u}, {v}) covered {c} times");
+            if inside(u, v) {
+                interior += 1;
+                assert_eq!(c, 1, "{what}: pixel ({u}, {v}) not covered");
+            }
+        }
+    }
+    assert!(interior > 100, "{what}: {interior}");
+}
+
+#[test]
+fn top_left_rule_covers_each_centre_once_vertices_on_centres() {
+    // Orthographic, one world unit per pixel, origin at the image corner: the grid's vertices
+    // sit exactly on pixel centres (u + 0.5, v + 0.5), so centres lie on vertices shared by up
+    // to 8 triangles and on horizontal, vertical and diagonal shared edges.
+    let cam = Camera::orthographic(40, 36, 0.0, 40.0, 0.0, 36.0, identity()).unwrap();
+    for step in [1usize, 2, 3] {
+        let n = 30 / step;
+        let mesh = grid(n, |i, j| {
+            let (x, y) = (2.5 + (i * step) as f32, 3.5 + (j * step) as f32);
+            // A tilted plane: depth does not matter for coverage, but varies.
+            [x, y, 5.0 + 0.1 * x - 0.05 * y]
+        });
+        let hi = (n * step) as f32;
+        let inside = |u: u32, v: u32| {
+            let (x, y) = (u as f32 + 0.5, v as f32 + 0.5);
+            x > 2.5 && x < 2.5 + hi && y > 3.5 && y < 3.5 + hi
+        };
+        assert_covered_once(&mesh, &cam, inside, &format!("grid step {step}"));
+    }
+}
+
+#[test]
+fn top_left_rule_covers_each_centre_once_jittered_perspective() {
+    // Jittered shared vertices, some snapped onto pixel centres, seen in perspective.
+    let cam = Camera::perspective_fov(48, 48, 50.0, identity()).unwrap();
+    let n = 24;
+    let mesh = grid(n, |i, j| {
+        let h = |s: u64| hash01((j * 97 + i) as u64 * 3 + s) as f32 - 0.5;
+        let on_centre = (i + j) % 3 == 0;
+        let z = 3.0;
+        let (x, y) = if on_centre {
+            // Back-project the nearest pixel centre exactly: z = 3 and fx = fy a power-of-two
+            // friendly value are not needed, the f32 rounding keeps it within 1e-7 px.
+            let (u, v) = (4 + (i * 40 / n) as u32, 4 + (j * 40 / n) as u32);
+            let p = cam.unproject(u, v, z);
+            (p.x as f32, p.y as f32)
+        } else {
+            let (u, v) = (
+                4.0 + i as f32 * 40.0 / n as f32 + 0.7 * h(0),
+                4.0 + j as f32 * 40.0 / n as f32 + 0.7 * h(1),
+            );
+            let (xc, yc) = (
+                (u as f64 - cam.intrinsics.cx) / cam.intrinsics.fx,
+                (v as f64 - cam.intrinsics.cy) / cam.intrinsics.fy,
+            );
+            ((xc * z) as f32, (yc * z) as f32)
+        };
+        [x, y, z as f32]
+    });
+    // Interior: centres well inside the outline (the border vertices are jittered too).
+    let inside = |u: u32, v: u32| (6..42).contains(&u) && (6..42).contains(&v);
+    assert_covered_once(&mesh, &cam, inside, "jittered perspective grid");
+    // And the renderer agrees: every interior pixel hit.
+    let img = raster(&Arc::new(mesh), &cam, DepthKind::Z);
+    for v in 6..42u32 {
+        for u in 6..42u32 {
+            assert!(img.triangle_id[(v * 48 + u) as usize] >= 0);
+        }
+    }
+}
+
+#[test]
+fn closed_sphere_from_outside_covers_silhouette_once_per_layer() {
+    // A closed mesh has two layers (front and back) at every interior centre.
+    let mesh = icosphere(3, 1.0);
+    let cam = ViewPreset::Front
+        .cameras(&mesh, 64, 64, Projection::Orthographic, 40.0)
+        .unwrap()
+        .remove(0)
+        .camera;
+    let counts = coverage_counts(&Arc::new(mesh), &cam);
+    assert!(counts.iter().all(|&c| c == 0 || c == 2), "odd coverage");
+    assert!(counts.iter().filter(|&&c| c == 2).count() > 2000);
+}
+
+/// A hash of raster images (ids and depth bits) of a few scenes, both projections.
+fn fingerprint() -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        h ^= x;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    };
+    for (k, mesh) in [icosphere(4, 1.0), unit_cube()].into_iter().enumerate() {
+        let mesh = Arc::new(mesh);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            for view in ViewPreset::Fibonacci(3)
+                .cameras(&mesh, 80 + k as u32, 64, projection, 40.0)
+                .unwrap()
+            {
+                let img = raster(&mesh, &view.camera, DepthKind::Distance);
+                for (d, i) in img.depth.iter().zip(&img.triangle_id) {
+                    eat(d.to_bits() as u64);
+                    eat(*i as u64);
+                }
+            }
+        }
+    }
+    h
+}
+
+#[test]
+fn simd_fingerprint() {
+    println!("RASTER_FINGERPRINT {:016x}", fingerprint());
+}
+
+#[test]
+fn scalar_and_simd_paths_give_identical_images() {
+    if std::env::var_os("DEPTHRAY_SIMD").is_some() {
+        return; // a child run, or a forced level: nothing to compare against
+    }
+    // `simd::level()` is read once per process: run the fingerprint again in a child process
+    // forced to the baseline (scalar) level.
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "simd_fingerprint",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("DEPTHRAY_SIMD", "scalar")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let child = text
+        .lines()
+        .find_map(|l| l.split("RASTER_FINGERPRINT ").nth(1))
+        .unwrap_or_else(|| panic!("no fingerprint from the scalar child: {text}"));
+    let here = format!("{:016x}", fingerprint());
+    assert_eq!(
+        &child.trim()[..16],
+        here,
+        "scalar and {} images differ",
+        depthray::simd::level().name()
+    );
+}
+
+#[test]
+fn stats_and_row_sampling() {
+    let mesh = Arc::new(icosphere(4, 1.0));
+    let cam = ViewPreset::Front
+        .cameras(&mesh, 96, 80, Projection::Perspective, 40.0)
+        .unwrap()
+        .remove(0)
+        .camera;
+    let opts = RenderOptions {
+        stats: true,
+        ..Default::default()
+    };
+    let r = Scene::new(mesh.clone(), Method::Raster)
+        .unwrap()
+        .render(&cam, &opts)
+        .unwrap();
+    let hits = r.image.hit_count() as u64;
+    assert!(hits > 3000);
+    assert_eq!(r.stats.fragments, hits);
+    assert_eq!(r.stats.hit_pixels, hits);
+    assert_eq!(r.stats.rays, hits);
+    assert!(r.stats.prepare_s > 0.0 && r.stats.trace_s > 0.0);
+    // Row sampling: only rows v % 3 == 0, the same pixels there.
+    let s = Scene::new(mesh, Method::Raster)
+        .unwrap()
+        .render(
+            &cam,
+            &RenderOptions {
+                stats: true,
+                row_stride: 3,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    for v in 0..80usize {
+        for u in 0..96usize {
+            let i = v * 96 + u;
+            if v % 3 == 0 {
+                assert_eq!(s.image.triangle_id[i], r.image.triangle_id[i]);
+                assert_eq!(s.image.depth[i].to_bits(), r.image.depth[i].to_bits());
+            } else {
+                assert_eq!(s.image.triangle_id[i], -1);
+            }
+        }
+    }
+    assert_eq!(s.stats.fragments, s.image.hit_count() as u64);
+}
+
+#[test]
+fn empty_mesh() {
+    let mesh = Arc::new(Mesh::new(vec![], vec![]).unwrap());
+    let cam = Camera::perspective_fov(8, 8, 40.0, identity()).unwrap();
+    assert_eq!(raster(&mesh, &cam, DepthKind::Z).hit_count(), 0);
+}
