@@ -29,7 +29,13 @@
 //! Why the ray test rather than interpolated depth: it makes every pixel where the two methods
 //! agree on the triangle an exact match, so the agreement tests can demand equality and every
 //! remaining difference is a coverage tie that can be explained one by one. It costs one ray
-//! test per covered pixel (not per fragment), a small share of a render.
+//! test per covered pixel (not per fragment): about a quarter of a Bunny render at 1024² in
+//! `perf` (single thread), mostly the divisions of `Camera::ray` and `PreparedRay::new`.
+//!
+//! Open (measured on a shared 2-core machine under load 4–7, so timings are inflated and
+//! noisy; see the `raster_stats` example): the per-triangle setup pass dominates on the Dragon
+//! (871k triangles), then the per-vertex transform, then the resolve. Next steps: cull 16
+//! triangles at a time with SIMD gathers, and compute ray directions per row in the resolve.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
