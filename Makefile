@@ -9,7 +9,8 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 $(VENV)/bin/activate:
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q "maturin>=1.5,<2" "numpy>=1.21" "pytest>=7"
+	$(PY) -m pip install -q "maturin>=1.5,<2" "numpy>=1.21" "tqdm>=4.60" "pytest>=7" \
+		"dask[distributed]>=2024.1" "psutil>=5.8"
 
 # Rebuilds the extension (incremental) and installs the package into the venv.
 setup: $(VENV)/bin/activate

@@ -40,10 +40,14 @@ __all__ = [
     "Mesh",
     "Scene",
     "Stats",
+    "BatchSummary",
+    "MeshViews",
     "RenderResult",
     "METHODS",
     "as_mesh",
+    "batch",
     "example_mesh_path",
+    "iter_views",
     "load_mesh",
     "render",
     "render_views",
@@ -189,3 +193,9 @@ def render_views(
     scene = Scene(m, method)
     stack = np.stack([_render(scene, c, depth, False, threads).depth for _, c in cams])
     return (stack, cams) if return_cameras else stack
+
+
+# Dataset rendering (batch.py). Note: the function ``depthray.batch`` shadows the submodule
+# attribute of the same name; import the module's other names with ``from depthray.batch
+# import ...`` (that goes through sys.modules and works).
+from .batch import BatchSummary, MeshViews, batch, iter_views  # noqa: E402

@@ -1,4 +1,4 @@
-"""The ``depthray`` command line: ``render``, ``info``, ``paper``.
+"""The ``depthray`` command line: ``render``, ``info``, ``paper``, ``batch`` (in batch.py).
 
 Errors in the input (a bad mesh file, an unknown method, a bad preset) are reported as one line
 ``depthray: error: ...`` naming the file, with exit status 2; no traceback.
@@ -74,6 +74,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=int, default=256)
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("-o", "--output", required=True, help="report path (Markdown); figures beside it")
+
+    from .batch import add_arguments as add_batch_arguments
+
+    add_batch_arguments(sub.add_parser("batch", help="render a dataset: many meshes, resumable, "
+                                                     "on all cores or a Dask cluster"))
     return ap
 
 
@@ -132,10 +137,17 @@ def _cmd_paper(args) -> int:
     return 0
 
 
+def _cmd_batch(args) -> int:
+    from .batch import run_command
+
+    return run_command(args)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"info": _cmd_info, "render": _cmd_render, "paper": _cmd_paper}[args.command](args)
+        return {"info": _cmd_info, "render": _cmd_render, "paper": _cmd_paper,
+                "batch": _cmd_batch}[args.command](args)
     except (ValueError, OSError) as e:
         print(f"depthray: error: {e}", file=sys.stderr)
         return 2
