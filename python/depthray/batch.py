@@ -15,7 +15,8 @@ Inputs (``depthray batch INPUT...``, or the ``inputs`` of :func:`batch` / :func:
   paths inside that directory are made relative to it, others keep their full path under
   ``OUT`` (without the leading ``/``).
 
-Output names are sanitised component by component: control characters and ``\\`` become ``_``,
+Output names are sanitised component by component: control characters, ``/`` and ``\\`` become
+``_``,
 ``.`` components are dropped, ``..`` becomes ``__`` and a leading ``.`` becomes ``_`` (so no name
 can climb out of ``OUT`` or hide in it). Before writing, every existing component of the output
 path is checked: a symlink whose target lies outside ``OUT`` is refused (the mesh is recorded
@@ -112,7 +113,7 @@ def mesh_stem(name: str) -> Optional[str]:
     return None
 
 
-_UNSAFE_CHARS = re.compile(r"[\x00-\x1f\x7f\\]")
+_UNSAFE_CHARS = re.compile(r"[\x00-\x1f\x7f\\/]")
 
 
 def _clean_part(part: str) -> Optional[str]:
@@ -814,6 +815,7 @@ def batch(
             bar.close()
             if close_client is not None:
                 close_client()
+            _clean_staging(root)  # what dead or killed workers of this run left
             _remove_empty_control_dir(root)
     summary.seconds = time.perf_counter() - t_start
     return summary
