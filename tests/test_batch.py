@@ -8,7 +8,6 @@ import os
 import pty
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest

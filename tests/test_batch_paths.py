@@ -80,3 +80,18 @@ def test_symlinks_out_of_out_are_refused(tmp_path):
     run_batch(tmp_path / "in2", "-o", out, *FAST, "--quiet", check_rc=0)
     assert (out / "inner" / "cow" / "cameras.json").is_file()
     assert list(outside.iterdir()) == []
+
+
+def test_two_inputs_for_one_output_directory(tmp_path):
+    import depthray
+
+    cow = _cow(tmp_path)
+    (tmp_path / "other").mkdir()
+    shutil.copy(cow, tmp_path / "other" / "cow.obj")
+    s = depthray.batch([cow, cow, tmp_path / "other" / "cow.obj"], tmp_path / "out",
+                       views="front", size=16, method="zbuffer-naive", jobs=1)
+    assert (s.total, s.done, s.skipped, s.failed) == (3, 1, 1, 1)
+    recs = records(tmp_path / "out")
+    assert [(r["output"], r["status"]) for r in recs] == [("cow", "ok"), (None, "error")]
+    assert str(cow) in recs[1]["error"] and "already used" in recs[1]["error"]
+    assert recs[0]["input"] == str(cow)

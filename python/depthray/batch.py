@@ -61,7 +61,6 @@ import re
 import shutil
 import signal
 import socket
-import sys
 import threading
 import time
 import uuid
@@ -394,7 +393,19 @@ def _staging_dir(root: str, output: str) -> str:
 def render_one(task: MeshTask) -> Dict[str, Any]:
     """Renders one mesh into ``OUT/<output>/`` and returns its manifest record (or a record
     with status ``skipped`` when resuming and it is up to date). Errors of the mesh are
-    returned as a record with status ``error``; nothing half-written is ever left in place."""
+    returned as a record with status ``error``; nothing half-written is ever left in place.
+    Only output errors with ``task.raise_output_errors`` (Dask: retry elsewhere) raise."""
+    try:
+        return _render_one(task)
+    except BaseException as e:  # a Rust panic is a BaseException (pyo3's PanicException)
+        if isinstance(e, (KeyboardInterrupt, SystemExit, GeneratorExit)):
+            raise
+        if task.raise_output_errors and isinstance(e, OSError):
+            raise
+        return error_record(task, _message(task.input, e))
+
+
+def _render_one(task: MeshTask) -> Dict[str, Any]:
     from .output import render_to_dir
 
     t0 = time.perf_counter()
@@ -645,7 +656,7 @@ def _run_local(items: Iterator[Item], jobs: int, retries: int,
                         handle(error_record(task, _message(task.input, e)))
                     else:
                         handle(rec)
-        except KeyboardInterrupt:
+        except BaseException:  # Ctrl-C twice, or an input that cannot be listed
             _terminate(ex)
             raise
         ex.shutdown(wait=True)
@@ -712,8 +723,9 @@ def batch(
     record as it is written (and for skipped ones, with status ``skipped``).
 
     Returns a :class:`BatchSummary`; meshes that failed are in it and in the manifest, they do
-    not raise. Raises ``ValueError`` / ``OSError`` for bad parameters or missing inputs before
-    rendering anything.
+    not raise. Raises ``ValueError`` / ``OSError`` for bad parameters, and for missing inputs
+    (before rendering anything when ``inputs`` is a path or a list; as they come for other
+    iterables). The same file named twice is rendered once (the second counts as skipped).
 
     Example::
 
@@ -785,10 +797,15 @@ def batch(
                 on_record(rec)
 
         def items() -> Iterator[Item]:
-            seen: Dict[str, str] = {}
+            seen: Dict[str, str] = {}  # output -> the input that has it
             for m in iter_inputs(inputs):
-                first = seen.setdefault(m.output, m.path)
-                if first != m.path:
+                first = seen.get(m.output)
+                if first is None:
+                    seen[m.output] = m.path
+                elif first == m.path:  # the same file named twice: rendered once
+                    yield {"status": "skipped", "input": m.path, "output": m.output}
+                    continue
+                else:
                     t = MeshTask(m.path, None, root, params, threads)  # type: ignore[arg-type]
                     yield error_record(t, f"{m.path}: its output directory {m.output!r} is "
                                           f"already used by {first}")
