@@ -77,21 +77,22 @@ def test_dead_local_worker_is_replaced_and_its_meshes_retried(reference, tmp_pat
     """A worker process killed mid-batch (as the OOM killer would): the meshes in flight are
     run again on a fresh pool and the batch completes."""
     meshes, ref = reference
-    killed = []
+    killed, first_pool = [], set()
 
     def kill_a_worker(rec):
         if len(killed) == 0 and rec["status"] == "ok":
-            workers = psutil.Process().children()
-            victim = next(w for w in workers if "spawn_main" in " ".join(w.cmdline()))
-            victim.kill()
-            killed.append(victim.pid)
+            workers = [w for w in psutil.Process().children()
+                       if "spawn_main" in " ".join(w.cmdline())]
+            first_pool.update(w.pid for w in workers)
+            workers[0].kill()
+            killed.append(workers[0].pid)
 
     s = depthray.batch(meshes[0].parent, tmp_path / "out", views="cube", size=32,
                        method="zbuffer-naive", formats="npy,png16", stack=True, jobs=2,
                        on_record=kill_a_worker)
     assert killed
     assert (s.done, s.failed) == (len(meshes), 0), s.errors
-    workers = {r["worker"] for r in records(tmp_path / "out")}
-    assert len(workers) > 2, workers  # the broken pool was replaced by a fresh one
+    pids = {int(r["worker"].rsplit(":", 1)[1]) for r in records(tmp_path / "out")}
+    assert pids - first_pool, pids  # the broken pool was replaced by a fresh one
     assert_consistent(tmp_path / "out")
     assert_same_outputs(tmp_path / "out", ref)

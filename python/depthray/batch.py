@@ -722,6 +722,9 @@ def batch(
     ``"lines"``, on stderr. ``on_record(record)`` is called in this process for every mesh's
     record as it is written (and for skipped ones, with status ``skipped``).
 
+    With ``jobs > 1`` the workers are started with multiprocessing's ``spawn``: a script that
+    calls this must guard its top level with ``if __name__ == "__main__":``.
+
     Returns a :class:`BatchSummary`; meshes that failed are in it and in the manifest, they do
     not raise. Raises ``ValueError`` / ``OSError`` for bad parameters, and for missing inputs
     (before rendering anything when ``inputs`` is a path or a list; as they come for other
@@ -765,17 +768,20 @@ def batch(
         if resume:
             previous = {k: {f: r.get(f) for f in ("status", "sha256", "params", "outputs")}
                         for k, r in latest_records(manifest_path).items()}
+        threads_by_worker = None
         if client is not None:
             from . import dask_batch
 
             dask_client, close_client = dask_batch.connect(client, jobs)
+            try:
+                if not threads_given:
+                    threads_by_worker = dask_batch.threads_by_worker(dask_client)
+            except BaseException:
+                if close_client is not None:
+                    close_client()
+                raise
         mode = "none" if progress is False else ("auto" if progress is True else progress)
         bar = Progress(total, mode, interval=progress_interval)
-        threads_by_worker = None
-        if dask_client is not None and not threads_given:
-            from . import dask_batch
-
-            threads_by_worker = dask_batch.threads_by_worker(dask_client)
 
         def handle(rec: Dict[str, Any]) -> None:
             status = rec.get("status")

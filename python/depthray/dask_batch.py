@@ -21,6 +21,7 @@ Requires ``depthray[dask]`` (``dask[distributed]``) and the same ``depthray`` on
 
 from __future__ import annotations
 
+import asyncio
 import os
 from collections import defaultdict
 from typing import Any, Callable, Dict, Iterator, Optional, Tuple
@@ -108,8 +109,8 @@ def run(client: Any, items: Iterator[Item], retries: int,
             task = inflight.pop(fut)
             try:
                 rec = fut.result()
-            except Exception as e:  # noqa: BLE001 - KilledWorker, or raised after the retries
-                rec = error_record(task, _message(task.input, e))
+            except (Exception, asyncio.CancelledError) as e:  # noqa: BLE001 - KilledWorker,
+                rec = error_record(task, _message(task.input, e))  # raised after the retries
             del fut
             handle(rec)
             fill()
