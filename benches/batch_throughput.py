@@ -123,6 +123,9 @@ def main() -> None:
         ok = sum(r["status"] == "ok" for r in recs)
         print(f"depthray batch --jobs {args.jobs} --method {args.method}: {dt:.2f} s, "
               f"{ok / dt:.3f} meshes/s, {ok * n_views / dt:.1f} views/s ({ok} meshes ok)")
+        slowest = sorted(recs, key=lambda r: -r["seconds"])[:3]
+        print("  slowest meshes: " + ", ".join(
+            f"{r['output']} {r['seconds']:.2f} s ({r['triangles']:,} triangles)" for r in slowest))
         try:
             import open3d  # noqa: F401
         except ImportError as e:
