@@ -17,6 +17,7 @@ Example::
     cam = depthray.Camera.fit(mesh, view_dir=[0, 0, -1], up=[0, 1, 0], width=256, height=256)
     depth = depthray.render(mesh, cam, method="enhanced")      # (256, 256) float32
     stack = depthray.render_views(mesh, views="fibonacci:8", size=128)   # (8, 128, 128)
+    summary = depthray.batch("ModelNet40/", "out/", views="cube", size=64, resume=True)
 """
 
 from __future__ import annotations
