@@ -17,6 +17,7 @@ Example::
     cam = depthray.Camera.fit(mesh, view_dir=[0, 0, -1], up=[0, 1, 0], width=256, height=256)
     depth = depthray.render(mesh, cam, method="enhanced")      # (256, 256) float32
     stack = depthray.render_views(mesh, views="fibonacci:8", size=128)   # (8, 128, 128)
+    summary = depthray.batch("ModelNet40/", "out/", views="cube", size=64, resume=True)
 """
 
 from __future__ import annotations
@@ -40,10 +41,14 @@ __all__ = [
     "Mesh",
     "Scene",
     "Stats",
+    "BatchSummary",
+    "MeshViews",
     "RenderResult",
     "METHODS",
     "as_mesh",
+    "batch",
     "example_mesh_path",
+    "iter_views",
     "load_mesh",
     "render",
     "render_views",
@@ -190,3 +195,9 @@ def render_views(
     scene = Scene(m, method)
     stack = np.stack([_render(scene, c, depth, False, threads).depth for _, c in cams])
     return (stack, cams) if return_cameras else stack
+
+
+# Dataset rendering (batch.py). Note: the function ``depthray.batch`` shadows the submodule
+# attribute of the same name; import the module's other names with ``from depthray.batch
+# import ...`` (that goes through sys.modules and works).
+from .batch import BatchSummary, MeshViews, batch, iter_views  # noqa: E402

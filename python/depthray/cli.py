@@ -1,4 +1,4 @@
-"""The ``depthray`` command line: ``render``, ``info``, ``paper``.
+"""The ``depthray`` command line: ``render``, ``info``, ``paper``, ``batch`` (in batch.py).
 
 Errors in the input (a bad mesh file, an unknown method, a bad preset) are reported as one line
 ``depthray: error: ...`` naming the file, with exit status 2; no traceback.
@@ -89,6 +89,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="report path (Markdown); figures beside it")
     sub.add_parser("bench", help="benchmark the methods against Open3D, Embree, Mitsuba 3, trimesh",
                    add_help=False)
+
+    from .batch import add_arguments as add_batch_arguments
+
+    add_batch_arguments(sub.add_parser("batch", help="render a dataset: many meshes, resumable, "
+                                                     "on all cores or a Dask cluster"))
     return ap
 
 
@@ -148,6 +153,12 @@ def _cmd_paper(args) -> int:
     return 0
 
 
+def _cmd_batch(args) -> int:
+    from .batch import run_command
+
+    return run_command(args)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["bench"]:
@@ -156,7 +167,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return bench_main(argv[1:])
     args = _parser().parse_args(argv)
     try:
-        return {"info": _cmd_info, "render": _cmd_render, "paper": _cmd_paper}[args.command](args)
+        return {"info": _cmd_info, "render": _cmd_render, "paper": _cmd_paper,
+                "batch": _cmd_batch}[args.command](args)
     except (ValueError, OSError) as e:
         print(f"depthray: error: {e}", file=sys.stderr)
         return 2
