@@ -9,11 +9,15 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 $(VENV)/bin/activate:
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
+
+# Build and test requirements; reinstalled whenever this file or pyproject.toml changes.
+$(VENV)/.deps: $(VENV)/bin/activate Makefile pyproject.toml
 	$(PY) -m pip install -q "maturin>=1.5,<2" "numpy>=1.21" "tqdm>=4.60" "pytest>=7" \
 		"dask[distributed]>=2024.1" "psutil>=5.8"
+	touch $@
 
 # Rebuilds the extension (incremental) and installs the package into the venv.
-setup: $(VENV)/bin/activate
+setup: $(VENV)/.deps
 	$(VENV)/bin/maturin develop --release -q
 
 # The main job on the bundled example: depth images of Spot from 20 views.
