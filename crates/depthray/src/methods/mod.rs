@@ -5,11 +5,13 @@
 //! | `naive` | [`naive`] | every ray against every triangle (paper's Algorithm 2); the oracle |
 //! | `enhanced` | [`enhanced`] | the paper's Algorithm 1, faithfully |
 //! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
+//! | `bvh` | [`bvh`] | binned-SAH BVH, 4-wide SIMD nodes, 4x4 ray packets; built once per mesh |
 //!
 //! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
 //! [`crate::intersect::PreparedRay::intersect`] under the shared tie rule, so their images are
 //! identical bit for bit (depth and triangle id).
 
+pub mod bvh;
 pub mod enhanced;
 pub mod naive;
 pub mod zbuffer_naive;
@@ -32,16 +34,23 @@ pub enum Method {
     Naive,
     Enhanced,
     ZbufferNaive,
+    Bvh,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Naive, Method::Enhanced, Method::ZbufferNaive];
+    pub const ALL: [Method; 4] = [
+        Method::Naive,
+        Method::Enhanced,
+        Method::ZbufferNaive,
+        Method::Bvh,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",
             Method::Enhanced => "enhanced",
             Method::ZbufferNaive => "zbuffer-naive",
+            Method::Bvh => "bvh",
         }
     }
 
@@ -117,6 +126,7 @@ impl Scene {
             Method::Naive => Box::new(naive::Naive::new(mesh.clone())),
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
+            Method::Bvh => Box::new(bvh::BvhMethod::new(mesh.clone())),
         };
         Ok(Scene {
             mesh,

@@ -1,0 +1,495 @@
+//! Binned SAH build of a binary BVH over triangle boxes (Wald 2007), parallel over subtrees
+//! and over the binning of the top levels.
+//!
+//! Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE Symposium on
+//! Interactive Ray Tracing 2007: each node's primitives are binned by centroid into [`BINS`]
+//! equal slots along each axis, the surface area heuristic is evaluated at the bin borders only,
+//! and the primitives are partitioned in place. As in Embree, primitives are `PrimRef`s (box and
+//! index in 32 bytes) so binning and partitioning stream through one array.
+//!
+//! Node boxes are the min/max of the f32 triangle corners, merged with min/max only: every box
+//! contains its triangles exactly, no rounding anywhere.
+
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+
+/// Centroid bins per axis. 16 is Wald's choice; 32 gave a 1-2 % lower SAH cost on the Dragon
+/// and a slower build, no faster render.
+pub const BINS: usize = 16;
+/// The most triangles a leaf may hold (the SAH usually stops earlier).
+pub const MAX_LEAF: usize = 8;
+/// SAH cost of visiting a node, relative to one ray–triangle test.
+pub const COST_NODE: f64 = 1.0;
+/// SAH cost of one ray–triangle test.
+pub const COST_TRIANGLE: f64 = 1.0;
+/// Subtrees with more primitives than this are built on two tasks (`rayon::join`).
+const PAR_SUBTREE: usize = 2048;
+/// Nodes with more primitives than this bin in parallel chunks.
+const PAR_BINNING: usize = 1 << 16;
+
+/// Marks a triangle index stored in the spare lane of a `PrimRef` so that the lane holds a
+/// normal float (2.0 ..= 2^17), never a subnormal: subnormal lanes in the centroid sum would
+/// take a slow microcode path on Intel cores.
+const INDEX_TAG: u32 = 0x4000_0000;
+/// Largest triangle count: indices must fit the 27 bits of [`INDEX_TAG`] and of a leaf code.
+pub const MAX_TRIANGLES: usize = 1 << 27;
+
+/// One triangle's box. Lane 3 of `lo` holds the triangle index (tagged, see [`INDEX_TAG`]);
+/// lane 3 of `hi` repeats it, so lane 3 of any sum stays a normal float.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub struct PrimRef {
+    lo: [f32; 4],
+    hi: [f32; 4],
+}
+
+impl PrimRef {
+    pub fn index(&self) -> u32 {
+        self.lo[3].to_bits() & !INDEX_TAG
+    }
+    #[inline(always)]
+    fn centroid2(&self) -> [f32; 4] {
+        add4(self.lo, self.hi)
+    }
+}
+
+/// An axis-aligned box as 4 lanes (lane 3 unused). Empty: `lo = +inf`, `hi = -inf`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds4 {
+    pub lo: [f32; 4],
+    pub hi: [f32; 4],
+}
+
+#[inline(always)]
+fn min4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+    // `a < b ? a : b` (not `f32::min`) compiles to one `minps`; inputs are never NaN.
+    [0, 1, 2, 3].map(|k| if a[k] < b[k] { a[k] } else { b[k] })
+}
+#[inline(always)]
+fn max4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+    [0, 1, 2, 3].map(|k| if a[k] > b[k] { a[k] } else { b[k] })
+}
+#[inline(always)]
+fn add4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+    [0, 1, 2, 3].map(|k| a[k] + b[k])
+}
+
+impl Bounds4 {
+    pub const EMPTY: Bounds4 = Bounds4 {
+        lo: [f32::INFINITY; 4],
+        hi: [f32::NEG_INFINITY; 4],
+    };
+    #[inline(always)]
+    fn grow(&mut self, lo: [f32; 4], hi: [f32; 4]) {
+        self.lo = min4(self.lo, lo);
+        self.hi = max4(self.hi, hi);
+    }
+    #[inline(always)]
+    fn union(mut self, o: &Bounds4) -> Bounds4 {
+        self.grow(o.lo, o.hi);
+        self
+    }
+    pub fn is_empty(&self) -> bool {
+        self.lo[0] > self.hi[0]
+    }
+    /// Half the surface area (0 for an empty box), in f64.
+    pub fn half_area(&self) -> f64 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        let d = [0, 1, 2].map(|k| self.hi[k] as f64 - self.lo[k] as f64);
+        d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+    }
+    pub fn min3(&self) -> [f32; 3] {
+        [self.lo[0], self.lo[1], self.lo[2]]
+    }
+    pub fn max3(&self) -> [f32; 3] {
+        [self.hi[0], self.hi[1], self.hi[2]]
+    }
+}
+
+/// A node of the binary tree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BinNode {
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    /// Leaf: first primitive (position in [`BinaryBvh::prims`]); inner: slot of the left child.
+    pub a: u32,
+    /// Leaf: `LEAF | count`; inner: slot of the right child.
+    pub b: u32,
+}
+
+impl BinNode {
+    pub const LEAF: u32 = 1 << 31;
+    const UNUSED: BinNode = BinNode {
+        min: [0.0; 3],
+        max: [0.0; 3],
+        a: 0,
+        b: 0,
+    };
+    pub fn is_leaf(&self) -> bool {
+        self.b & Self::LEAF != 0
+    }
+    /// `(first, count)` of a leaf's primitives.
+    pub fn leaf_range(&self) -> (usize, usize) {
+        (self.a as usize, (self.b & !Self::LEAF) as usize)
+    }
+    pub fn bounds(&self) -> Bounds4 {
+        Bounds4 {
+            lo: [self.min[0], self.min[1], self.min[2], 0.0],
+            hi: [self.max[0], self.max[1], self.max[2], 0.0],
+        }
+    }
+    fn new(b: &Bounds4, a: u32, bb: u32) -> BinNode {
+        BinNode {
+            min: b.min3(),
+            max: b.max3(),
+            a,
+            b: bb,
+        }
+    }
+}
+
+/// The binary tree: node slots (a subtree over `n` primitives owns `2n - 1` consecutive slots,
+/// so both halves of a split can be written in parallel; slots of subtrees that stopped early
+/// stay unused) and the primitives in leaf order.
+pub struct BinaryBvh {
+    /// Slot 0 is the root. Only slots reachable from the root are meaningful.
+    pub nodes: Vec<BinNode>,
+    /// Primitives permuted so that each leaf's are consecutive.
+    pub prims: Vec<PrimRef>,
+    pub stats: BuildStats,
+}
+
+/// What the build reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BuildStats {
+    /// Binary nodes (inner + leaves).
+    pub nodes: usize,
+    pub leaves: usize,
+    /// Depth of the deepest leaf (the root has depth 0).
+    pub max_depth: usize,
+    /// SAH cost: `sum(inner area) * COST_NODE + sum(leaf area * count) * COST_TRIANGLE`,
+    /// divided by the root's area.
+    pub sah_cost: f64,
+}
+
+/// Unnormalised statistics of a subtree (areas not yet divided by the root's).
+#[derive(Clone, Copy, Default)]
+struct Acc {
+    nodes: usize,
+    leaves: usize,
+    max_depth: usize,
+    cost: f64,
+}
+
+impl Acc {
+    fn add(self, o: Acc) -> Acc {
+        Acc {
+            nodes: self.nodes + o.nodes,
+            leaves: self.leaves + o.leaves,
+            max_depth: self.max_depth.max(o.max_depth),
+            cost: self.cost + o.cost,
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Bin {
+    b: Bounds4,
+    count: u32,
+}
+
+type Bins = [[Bin; BINS]; 3];
+
+const EMPTY_BIN: Bin = Bin {
+    b: Bounds4::EMPTY,
+    count: 0,
+};
+
+/// Maps a centroid (times 2) to its bin along each axis. The same function serves binning and
+/// partitioning, so they always agree.
+#[derive(Clone, Copy)]
+struct Binner {
+    cmin: [f32; 4],
+    scale: [f32; 4],
+}
+
+impl Binner {
+    fn new(cb: &Bounds4) -> Binner {
+        let mut scale = [0.0; 4];
+        for k in 0..3 {
+            let extent = cb.hi[k] - cb.lo[k];
+            // Just under BINS / extent, so the largest centroid lands in the last bin.
+            scale[k] = if extent > 0.0 {
+                BINS as f32 * 0.999_99 / extent
+            } else {
+                0.0
+            };
+        }
+        Binner {
+            cmin: cb.lo,
+            scale,
+        }
+    }
+    #[inline(always)]
+    fn bins(&self, c: [f32; 4]) -> [usize; 3] {
+        let f = [0, 1, 2, 3].map(|k| (c[k] - self.cmin[k]) * self.scale[k]);
+        // `as` saturates (NaN -> 0); the clamp keeps rounding at the top inside.
+        [0, 1, 2].map(|k| (f[k] as usize).min(BINS - 1))
+    }
+}
+
+fn bin_prims(prims: &[PrimRef], binner: &Binner) -> Bins {
+    let mut bins = [[EMPTY_BIN; BINS]; 3];
+    for p in prims {
+        let b = binner.bins(p.centroid2());
+        for (axis, &i) in b.iter().enumerate() {
+            let bin = &mut bins[axis][i];
+            bin.b.grow(p.lo, p.hi);
+            bin.count += 1;
+        }
+    }
+    bins
+}
+
+fn merge_bins(mut a: Bins, b: Bins) -> Bins {
+    for axis in 0..3 {
+        for i in 0..BINS {
+            a[axis][i].b = a[axis][i].b.union(&b[axis][i].b);
+            a[axis][i].count += b[axis][i].count;
+        }
+    }
+    a
+}
+
+/// The best split of one node: axis, first bin of the right side, SAH cost (unnormalised:
+/// area-weighted triangle counts of both sides) and the children's boxes.
+struct Split {
+    axis: usize,
+    bin: usize,
+    cost: f64,
+    left: Bounds4,
+    right: Bounds4,
+}
+
+fn best_split(bins: &Bins, binner: &Binner) -> Option<Split> {
+    let mut best: Option<Split> = None;
+    for axis in 0..3 {
+        if binner.scale[axis] == 0.0 {
+            continue;
+        }
+        let bs = &bins[axis];
+        // Sweep from the right: boxes and counts of bins i.. .
+        let mut right_b = [Bounds4::EMPTY; BINS];
+        let mut right_n = [0u32; BINS];
+        let (mut acc, mut n) = (Bounds4::EMPTY, 0);
+        for i in (1..BINS).rev() {
+            acc = acc.union(&bs[i].b);
+            n += bs[i].count;
+            right_b[i] = acc;
+            right_n[i] = n;
+        }
+        let (mut left, mut nl) = (Bounds4::EMPTY, 0);
+        for i in 1..BINS {
+            left = left.union(&bs[i - 1].b);
+            nl += bs[i - 1].count;
+            let nr = right_n[i];
+            if nl == 0 || nr == 0 {
+                continue;
+            }
+            let cost = left.half_area() * nl as f64 + right_b[i].half_area() * nr as f64;
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
+                best = Some(Split {
+                    axis,
+                    bin: i,
+                    cost,
+                    left,
+                    right: right_b[i],
+                });
+            }
+        }
+    }
+    best
+}
+
+/// Moves the primitives whose bin along `axis` is `< bin` to the front; returns their count and
+/// the centroid bounds of both sides.
+fn partition(
+    prims: &mut [PrimRef],
+    binner: &Binner,
+    axis: usize,
+    bin: usize,
+) -> (usize, Bounds4, Bounds4) {
+    let (mut cl, mut cr) = (Bounds4::EMPTY, Bounds4::EMPTY);
+    let (mut i, mut j) = (0, prims.len());
+    while i < j {
+        let c = prims[i].centroid2();
+        if binner.bins(c)[axis] < bin {
+            cl.grow(c, c);
+            i += 1;
+        } else {
+            cr.grow(c, c);
+            j -= 1;
+            prims.swap(i, j);
+        }
+    }
+    (i, cl, cr)
+}
+
+fn bounds_of(prims: &[PrimRef]) -> (Bounds4, Bounds4) {
+    let (mut b, mut cb) = (Bounds4::EMPTY, Bounds4::EMPTY);
+    for p in prims {
+        b.grow(p.lo, p.hi);
+        let c = p.centroid2();
+        cb.grow(c, c);
+    }
+    (b, cb)
+}
+
+/// Builds the subtree over `prims` (global positions `first..`) into `nodes` (its `2n - 1`
+/// slots, the first being `slot`).
+#[allow(clippy::too_many_arguments)]
+fn build_rec(
+    prims: &mut [PrimRef],
+    first: u32,
+    nodes: &mut [BinNode],
+    slot: u32,
+    bounds: Bounds4,
+    cbounds: Bounds4,
+    depth: usize,
+) -> Acc {
+    let n = prims.len();
+    debug_assert_eq!(nodes.len(), 2 * n - 1);
+    let area = bounds.half_area();
+    let leaf = |nodes: &mut [BinNode]| {
+        nodes[0] = BinNode::new(&bounds, first, BinNode::LEAF | n as u32);
+        Acc {
+            nodes: 1,
+            leaves: 1,
+            max_depth: depth,
+            cost: area * n as f64 * COST_TRIANGLE,
+        }
+    };
+    if n == 1 {
+        return leaf(nodes);
+    }
+    let binner = Binner::new(&cbounds);
+    let bins = if n > PAR_BINNING {
+        prims
+            .par_chunks(PAR_BINNING / 4)
+            .map(|c| bin_prims(c, &binner))
+            .reduce(|| [[EMPTY_BIN; BINS]; 3], merge_bins)
+    } else {
+        bin_prims(prims, &binner)
+    };
+    let split = best_split(&bins, &binner);
+    let leaf_cost = area * n as f64 * COST_TRIANGLE;
+    let (mid, lb, rb, lcb, rcb) = match split {
+        Some(s) => {
+            let split_cost = area * COST_NODE + s.cost * COST_TRIANGLE;
+            if n <= MAX_LEAF && leaf_cost <= split_cost {
+                return leaf(nodes);
+            }
+            let (mid, lcb, rcb) = partition(prims, &binner, s.axis, s.bin);
+            debug_assert!(mid > 0 && mid < n);
+            (mid, s.left, s.right, lcb, rcb)
+        }
+        None => {
+            // Every centroid coincides (duplicates, or many tiny triangles at one point): no
+            // split separates them. Small sets become a leaf; larger ones are halved by position.
+            if n <= MAX_LEAF {
+                return leaf(nodes);
+            }
+            let mid = n / 2;
+            let (lb, lcb) = bounds_of(&prims[..mid]);
+            let (rb, rcb) = bounds_of(&prims[mid..]);
+            (mid, lb, rb, lcb, rcb)
+        }
+    };
+    let (root, rest) = nodes.split_first_mut().expect("a node slot");
+    let (lnodes, rnodes) = rest.split_at_mut(2 * mid - 1);
+    let (lprims, rprims) = prims.split_at_mut(mid);
+    let (lslot, rslot) = (slot + 1, slot + 2 * mid as u32);
+    *root = BinNode::new(&bounds, lslot, rslot);
+    let rfirst = first + mid as u32;
+    let (l, r) = if n > PAR_SUBTREE {
+        rayon::join(
+            || build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1),
+            || build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1),
+        )
+    } else {
+        (
+            build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1),
+            build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1),
+        )
+    };
+    Acc {
+        nodes: 1,
+        leaves: 0,
+        max_depth: depth,
+        cost: area * COST_NODE,
+    }
+    .add(l)
+    .add(r)
+}
+
+/// The triangle boxes of `mesh` as `PrimRef`s, in index order.
+pub fn prim_refs(mesh: &Mesh) -> Vec<PrimRef> {
+    (0..mesh.num_triangles())
+        .into_par_iter()
+        .map(|i| {
+            let [a, b, c] = mesh.corners(i);
+            let lo = a.min(b).min(c);
+            let hi = a.max(b).max(c);
+            let tag = f32::from_bits(i as u32 | INDEX_TAG);
+            PrimRef {
+                lo: [lo.x, lo.y, lo.z, tag],
+                hi: [hi.x, hi.y, hi.z, tag],
+            }
+        })
+        .collect()
+}
+
+impl BinaryBvh {
+    /// Builds the tree. `mesh` must have fewer than [`MAX_TRIANGLES`] triangles.
+    pub fn build(mesh: &Mesh) -> BinaryBvh {
+        assert!(mesh.num_triangles() < MAX_TRIANGLES);
+        let mut prims = prim_refs(mesh);
+        let n = prims.len();
+        if n == 0 {
+            return BinaryBvh {
+                nodes: Vec::new(),
+                prims,
+                stats: BuildStats::default(),
+            };
+        }
+        let (bounds, cbounds) = prims
+            .par_chunks(1 << 14)
+            .map(bounds_of)
+            .reduce(
+                || (Bounds4::EMPTY, Bounds4::EMPTY),
+                |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
+            );
+        let mut nodes = vec![BinNode::UNUSED; 2 * n - 1];
+        let acc = build_rec(&mut prims, 0, &mut nodes, 0, bounds, cbounds, 0);
+        let root_area = bounds.half_area();
+        // A flat (zero-area) root: fall back to counts, so the cost stays finite.
+        let sah_cost = if root_area > 0.0 {
+            acc.cost / root_area
+        } else {
+            n as f64 * COST_TRIANGLE
+        };
+        BinaryBvh {
+            nodes,
+            prims,
+            stats: BuildStats {
+                nodes: acc.nodes,
+                leaves: acc.leaves,
+                max_depth: acc.max_depth,
+                sah_cost,
+            },
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! `bvh`: a binned-SAH BVH built once per mesh, flattened to 4-wide SIMD nodes, traversed by
+//! 4x4 packets of primary rays; exact (the same image as `naive`, bit for bit).
+
+mod build;
+mod packet;
+mod traverse;
+mod wide;
+
+pub use build::{BinNode, BinaryBvh, BuildStats, BINS, MAX_LEAF};
+pub use packet::{LANES, PACKET_H, PACKET_W};
+pub use traverse::BvhMethod;
+pub use wide::{leaf_of, Bvh, LeafTri, WideNode, WIDTH};

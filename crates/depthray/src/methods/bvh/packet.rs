@@ -1,0 +1,362 @@
+//! Packets of 4x4 primary rays: setup, the interval-arithmetic test of a whole packet against
+//! all children of a wide node, the per-ray slab test, and the shared watertight triangle test
+//! evaluated for every ray of the packet at once.
+//!
+//! Kernels are plain Rust over `[f32; 16]` lane arrays (one AVX-512 register, two AVX2, four
+//! SSE2 ones); [`super::traverse`] compiles them per SIMD level through `crate::simd_dispatch!`.
+//! Rust never contracts or reassociates float operations, so every level computes the same
+//! IEEE results.
+
+use crate::camera::Ray;
+use crate::intersect::PreparedRay;
+
+use super::wide::{WideNode, WIDTH};
+
+/// Rays per packet.
+pub const LANES: usize = 16;
+/// Packet footprint in pixels: lane `l` is pixel `(u0 + l % PACKET_W, v0 + l / PACKET_W)`.
+pub const PACKET_W: u32 = 4;
+pub const PACKET_H: u32 = 4;
+
+pub type F = [f32; LANES];
+
+/// Relative slack of every conservative box comparison (far slab distance and the best hit
+/// distance are multiplied by it). pbrt's robust slab test needs `1 + 2 * gamma(3)`
+/// (`gamma(n) = n eps / (1 - n eps)`, `eps = 2^-24`, about `1 + 3.6e-7`) to absorb its own
+/// rounding; we take `1 + 2^-14` (about 170 times more) so that it also absorbs the few-ulp
+/// slack of the watertight triangle test (a hit reported for a ray passing a hair outside a
+/// triangle whose edge lies in a box face) and the rounding of the hit distances compared
+/// against it. The cost is invisible (boxes grow by 0.006 % of the ray distance).
+pub const BOX_SLACK: f32 = 1.0 + 1.0 / 16384.0;
+
+/// The packet's rays along one axis, as intervals: what the interval-arithmetic box test uses.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IaAxis {
+    pub o_lo: f32,
+    pub o_hi: f32,
+    pub i_lo: f32,
+    pub i_hi: f32,
+    /// Every direction component has its sign bit set (so the near plane is the box's max).
+    pub neg: bool,
+    /// Directions of both signs: this axis gives no bound (the interval of `1/d` would
+    /// contain both infinities).
+    pub free: bool,
+    /// Some `1/d` is infinite: products may be `0 * inf = NaN`, which must count as "inside".
+    pub infinite: bool,
+    /// All origins coincide (perspective): two products instead of four.
+    pub common_origin: bool,
+}
+
+/// A packet of [`LANES`] rays. Inactive lanes (outside the image, or skipped rows) carry a
+/// copy of an active ray, so interval bounds over all lanes are bounds over the active ones;
+/// their best distance is `-inf`, so no box or triangle ever updates them.
+pub struct Packet {
+    pub rays: [Ray; LANES],
+    pub active: u32,
+    /// Origin and inverse direction per axis and lane (IEEE `1 / d`, infinite for `d = 0`).
+    pub o: [F; 3],
+    pub inv: [F; 3],
+    /// The watertight test's frame, computed exactly as `PreparedRay::new` does: axis
+    /// permutation `k = [kx, ky, kz]`, shear `s = [sx, sy, sz]` and the permuted origin.
+    pub k: [[u32; LANES]; 3],
+    pub s: [F; 3],
+    pub ok: [F; 3],
+    /// `Some(k)` when every lane has the same permutation (almost every primary packet): the
+    /// triangle corners are then permuted once and broadcast.
+    pub uniform: Option<[usize; 3]>,
+    pub ia: [IaAxis; 3],
+}
+
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `PreparedRay::new`'s frame, the same operations in the same order.
+#[inline(always)]
+pub fn woop_frame(d: [f32; 3]) -> ([usize; 3], [f32; 3]) {
+    let (ax, ay, az) = (d[0].abs(), d[1].abs(), d[2].abs());
+    let kz = if ax > ay && ax > az {
+        0
+    } else if ay > az {
+        1
+    } else {
+        2
+    };
+    let mut kx = if kz == 2 { 0 } else { kz + 1 };
+    let mut ky = if kx == 2 { 0 } else { kx + 1 };
+    if d[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let dz = d[kz];
+    ([kx, ky, kz], [d[kx] / dz, d[ky] / dz, 1.0 / dz])
+}
+
+impl Packet {
+    /// A packet from `rays`; lanes whose bit is clear in `active` are ignored (`active != 0`).
+    pub fn new(mut rays: [Ray; LANES], active: u32) -> Packet {
+        debug_assert!(active != 0);
+        let first = active.trailing_zeros() as usize;
+        for l in 0..LANES {
+            if active & (1 << l) == 0 {
+                rays[l] = rays[first];
+            }
+        }
+        let mut p = Packet {
+            rays,
+            active,
+            o: [[0.0; LANES]; 3],
+            inv: [[0.0; LANES]; 3],
+            k: [[0; LANES]; 3],
+            s: [[0.0; LANES]; 3],
+            ok: [[0.0; LANES]; 3],
+            uniform: None,
+            ia: [IaAxis::default(); 3],
+        };
+        let mut uniform = true;
+        let mut k0 = [0usize; 3];
+        for (l, r) in rays.iter().enumerate() {
+            let o = r.origin.to_array();
+            let d = r.dir.to_array();
+            let (k, s) = woop_frame(d);
+            if l == 0 {
+                k0 = k;
+            }
+            uniform &= k == k0;
+            for a in 0..3 {
+                p.o[a][l] = o[a];
+                p.inv[a][l] = 1.0 / d[a];
+                p.k[a][l] = k[a] as u32;
+                p.s[a][l] = s[a];
+                p.ok[a][l] = o[k[a]];
+            }
+        }
+        p.uniform = uniform.then_some(k0);
+        for a in 0..3 {
+            let neg = rays.iter().all(|r| r.dir.axis(a).is_sign_negative());
+            let pos = rays.iter().all(|r| r.dir.axis(a).is_sign_positive());
+            let (o, inv) = (&p.o[a], &p.inv[a]);
+            p.ia[a] = IaAxis {
+                o_lo: o.iter().copied().fold(f32::INFINITY, fmin),
+                o_hi: o.iter().copied().fold(f32::NEG_INFINITY, fmax),
+                i_lo: inv.iter().copied().fold(f32::INFINITY, fmin),
+                i_hi: inv.iter().copied().fold(f32::NEG_INFINITY, fmax),
+                neg,
+                free: !(neg || pos),
+                infinite: inv.iter().any(|v| v.is_infinite()),
+                common_origin: o.iter().all(|&v| v == o[0]),
+            };
+        }
+        p
+    }
+
+    /// Interval-arithmetic test of the whole packet against every child box of `n` (Wald,
+    /// Boulos, Shirley, "Ray Tracing Deformable Scenes Using Dynamic Bounding Volume
+    /// Hierarchies", ACM TOG 26(1), 2007: the packet's origins and inverse directions as
+    /// intervals bound every ray's slab distances; a cheap stand-in for Reshetov's frustum
+    /// planes). Returns the mask of children some ray may hit within `(0, t_max]` and a lower
+    /// bound of the entry distance of each (for nearest-first order).
+    ///
+    /// Conservative: each bound is an extreme of products that, rounding being monotone,
+    /// bound each ray's own rounded slab distances; `0 * inf = NaN` counts as inside.
+    #[inline(always)]
+    pub fn ia_test(&self, n: &WideNode, t_max: f32) -> (u32, [f32; WIDTH]) {
+        let mut tn = [0.0f32; WIDTH];
+        let mut tf = [f32::INFINITY; WIDTH];
+        for a in 0..3 {
+            let ia = &self.ia[a];
+            if ia.free {
+                continue;
+            }
+            let (near, far) = if ia.neg {
+                (&n.hi[a], &n.lo[a])
+            } else {
+                (&n.lo[a], &n.hi[a])
+            };
+            if ia.common_origin && !ia.infinite {
+                for c in 0..WIDTH {
+                    let dn = near[c] - ia.o_lo;
+                    let df = far[c] - ia.o_lo;
+                    let lo = fmin(dn * ia.i_lo, dn * ia.i_hi);
+                    let hi = fmax(df * ia.i_lo, df * ia.i_hi);
+                    tn[c] = fmax(tn[c], lo);
+                    tf[c] = fmin(tf[c], hi);
+                }
+            } else {
+                for c in 0..WIDTH {
+                    let (n0, n1) = (near[c] - ia.o_lo, near[c] - ia.o_hi);
+                    let (f0, f1) = (far[c] - ia.o_lo, far[c] - ia.o_hi);
+                    let pn = [n0 * ia.i_lo, n0 * ia.i_hi, n1 * ia.i_lo, n1 * ia.i_hi];
+                    let pf = [f0 * ia.i_lo, f0 * ia.i_hi, f1 * ia.i_lo, f1 * ia.i_hi];
+                    let mut lo = f32::INFINITY;
+                    let mut hi = f32::NEG_INFINITY;
+                    for q in 0..4 {
+                        lo = fmin(lo, if pn[q].is_nan() { f32::NEG_INFINITY } else { pn[q] });
+                        hi = fmax(hi, if pf[q].is_nan() { f32::INFINITY } else { pf[q] });
+                    }
+                    tn[c] = fmax(tn[c], lo);
+                    tf[c] = fmin(tf[c], hi);
+                }
+            }
+        }
+        let limit = t_max * BOX_SLACK;
+        let mut mask = 0u32;
+        for c in 0..WIDTH {
+            let hit = (n.child[c] != 0) & (tn[c] <= tf[c] * BOX_SLACK) & (tn[c] <= limit);
+            mask |= (hit as u32) << c;
+        }
+        (mask, tn)
+    }
+
+    /// pbrt's robust slab test (`Bounds3::IntersectP`, far distances scaled up; see
+    /// [`BOX_SLACK`]) of every ray against child `c` of `n`, within `(0, best[l]]`. NaN slab
+    /// distances (`0 * inf`: a ray in a slab's plane) count as inside, never as a miss.
+    #[inline(always)]
+    pub fn ray_box(&self, n: &WideNode, c: usize, best: &F) -> u32 {
+        let mut tn = [0.0f32; LANES];
+        let mut tf = [f32::INFINITY; LANES];
+        for a in 0..3 {
+            let (lo, hi) = (n.lo[a][c], n.hi[a][c]);
+            for l in 0..LANES {
+                let t0 = (lo - self.o[a][l]) * self.inv[a][l];
+                let t1 = (hi - self.o[a][l]) * self.inv[a][l];
+                let nan = t0.is_nan() | t1.is_nan();
+                let near = if nan { f32::NEG_INFINITY } else { fmin(t0, t1) };
+                let far = if nan { f32::INFINITY } else { fmax(t0, t1) };
+                tn[l] = fmax(tn[l], near);
+                tf[l] = fmin(tf[l], far);
+            }
+        }
+        let mut mask = 0u32;
+        for l in 0..LANES {
+            let hit = (tn[l] <= tf[l] * BOX_SLACK) & (tn[l] <= best[l] * BOX_SLACK);
+            mask |= (hit as u32) << l;
+        }
+        mask
+    }
+
+    /// The watertight test of `PreparedRay::intersect` for every lane against one triangle
+    /// (`p[3 * corner + axis]`), the same operations in the same order, as `nearest_soa` does
+    /// for one ray and many triangles. Returns per lane `t` (`+inf` where it misses) and the
+    /// mask of lanes where an edge function rounded to zero: those need the f64 fallback, so
+    /// the caller redoes them with [`Packet::exact`].
+    #[inline(always)]
+    pub fn triangle(&self, p: &[f32; 9]) -> (F, u32) {
+        match self.uniform {
+            Some(k) => self.triangle_with(|_, c, w| p[3 * c + k[w]]),
+            None => self.triangle_with(|l, c, w| {
+                let k = self.k[w][l];
+                let q = &p[3 * c..3 * c + 3];
+                if k == 0 {
+                    q[0]
+                } else if k == 1 {
+                    q[1]
+                } else {
+                    q[2]
+                }
+            }),
+        }
+    }
+
+    /// `pick(lane, corner, w)`: coordinate `k[w]` of the corner, for the lane's permutation.
+    #[inline(always)]
+    fn triangle_with(&self, pick: impl Fn(usize, usize, usize) -> f32) -> (F, u32) {
+        let mut t_out = [f32::INFINITY; LANES];
+        let mut zero = 0u32;
+        let [okx, oky, okz] = &self.ok;
+        let [sx, sy, sz] = &self.s;
+        for l in 0..LANES {
+            // `a = p0 - origin`, then `a[kz]`: the subtraction of the same two numbers.
+            let az = pick(l, 0, 2) - okz[l];
+            let bz = pick(l, 1, 2) - okz[l];
+            let cz = pick(l, 2, 2) - okz[l];
+            let ax = (pick(l, 0, 0) - okx[l]) - sx[l] * az;
+            let ay = (pick(l, 0, 1) - oky[l]) - sy[l] * az;
+            let bx = (pick(l, 1, 0) - okx[l]) - sx[l] * bz;
+            let by = (pick(l, 1, 1) - oky[l]) - sy[l] * bz;
+            let cx = (pick(l, 2, 0) - okx[l]) - sx[l] * cz;
+            let cy = (pick(l, 2, 1) - oky[l]) - sy[l] * cz;
+            let u = cx * by - cy * bx;
+            let v = ax * cy - ay * cx;
+            let w = bx * ay - by * ax;
+            let z = (u == 0.0) | (v == 0.0) | (w == 0.0);
+            zero |= (z as u32) << l;
+            let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+            let det = u + v + w;
+            let t = ((u * az + v * bz + w * cz) * sz[l]) / det;
+            let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+            t_out[l] = if ok { t } else { f32::INFINITY };
+        }
+        (t_out, zero)
+    }
+
+    /// Lane `l` against one triangle with the shared scalar test itself (f64 fallback
+    /// included).
+    pub fn exact(&self, l: usize, p: &[f32; 9]) -> Option<f32> {
+        use crate::geom::Vec3;
+        let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+        PreparedRay::new(&self.rays[l]).intersect(c(0), c(1), c(2))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Vec3;
+    use crate::test_util::hash01;
+
+    fn h(k: u64) -> f32 {
+        hash01(k) as f32 * 2.0 - 1.0
+    }
+
+    /// The lane kernel equals `PreparedRay::intersect` bit for bit, uniform or not.
+    #[test]
+    fn lanes_match_the_shared_test() {
+        let mesh = crate::test_util::perturbed_icosphere(2, 1.0, 0.2);
+        for k in 0..300u64 {
+            let rays: [Ray; LANES] = std::array::from_fn(|l| {
+                let j = k * 1000 + l as u64 * 10;
+                // Half the packets share one origin and nearly one direction (uniform frame).
+                let spread = if k % 2 == 0 { 0.05 } else { 1.0 };
+                Ray {
+                    origin: Vec3::new(h(j) * 0.3, h(j + 1) * 0.3, h(j + 2) * 0.3),
+                    dir: Vec3::new(
+                        0.3 + h(j + 3) * spread,
+                        -0.2 + h(j + 4) * spread,
+                        0.9 + h(j + 5) * spread,
+                    ),
+                }
+            });
+            let pk = Packet::new(rays, u32::MAX >> (32 - LANES));
+            for i in 0..mesh.num_triangles() {
+                let c = mesh.corners(i);
+                let mut p = [0.0; 9];
+                for (ci, v) in c.iter().enumerate() {
+                    p[3 * ci..3 * ci + 3].copy_from_slice(&v.to_array());
+                }
+                let (t, zero) = pk.triangle(&p);
+                for (l, ray) in rays.iter().enumerate() {
+                    let expect = PreparedRay::new(ray).intersect(c[0], c[1], c[2]);
+                    if zero & (1 << l) != 0 {
+                        assert_eq!(pk.exact(l, &p), expect);
+                    } else {
+                        let got = (t[l] < f32::INFINITY).then_some(t[l]);
+                        assert_eq!(got.map(f32::to_bits), expect.map(f32::to_bits));
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,291 @@
+//! Packet traversal of the wide BVH and the renderer: bands of 4 pixel rows in parallel, 4x4
+//! packets along each band, children visited nearest-first, per-ray tests in the leaves.
+//!
+//! Packet traversal after Wald, Benthin, Boulos et al. ("Interactive Rendering with Coherent
+//! Ray Tracing", Eurographics 2001; Wald, Boulos, Shirley 2007 for the interval test): the
+//! packet descends as one, each wide node is culled for the whole packet by one interval test
+//! of all its children (see [`Packet::ia_test`]), children are pushed farthest first so the
+//! nearest is popped next, and a node whose entry bound exceeds the packet's largest best hit
+//! is skipped. In a leaf each ray first tests the leaf's box, then the rays that pass test every
+//! triangle, all lanes at once.
+//!
+//! Exactness (same image as `naive` bit for bit): every triangle test is the shared watertight
+//! test (the lane kernel repeats its operations; lanes needing the f64 fallback call it), the
+//! nearest hit follows `Hit::update` (smaller `t`, then lower index), and every cull keeps boxes
+//! whose entry is `<=` the best distance (times [`BOX_SLACK`]), so an equal-`t` hit with a lower
+//! index is still found.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::packet::{Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
+use super::wide::{leaf_of, Bvh, WIDTH};
+use crate::camera::{Camera, Ray};
+use crate::image::DepthImage;
+use crate::intersect::Hit;
+use crate::mesh::Mesh;
+use crate::methods::{depth_value, Counters, Method, RenderOptions, Rendered, Renderer};
+
+/// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
+pub struct BvhMethod {
+    bvh: Bvh,
+}
+
+impl BvhMethod {
+    pub fn new(mesh: Arc<Mesh>) -> BvhMethod {
+        BvhMethod {
+            bvh: Bvh::build(&mesh),
+        }
+    }
+
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+}
+
+/// A deferred child: its code (inner node index or leaf code), a lower bound of its entry
+/// distance, and where its box is (`parent` node, `lane`), for the per-ray test of a leaf.
+#[derive(Clone, Copy)]
+struct Entry {
+    code: u32,
+    t_near: f32,
+    parent: u32,
+    lane: u32,
+}
+
+/// The nearest hits of one packet: `t` and triangle per lane (`u32::MAX`: none).
+struct Best {
+    t: F,
+    id: [u32; LANES],
+}
+
+#[inline(always)]
+fn packet_max(t: &F) -> f32 {
+    t.iter().copied().fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
+}
+
+/// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds the packet's active
+/// rays for every inner node tested and every leaf entered (a node visit serves each of them),
+/// `ray_triangle_tests` adds the rays that pass a leaf's box for each of its triangles.
+#[inline(always)]
+fn trace_packet<const STATS: bool>(
+    bvh: &Bvh,
+    pk: &Packet,
+    stack: &mut Vec<Entry>,
+    c: &mut Counters,
+) -> Best {
+    let mut best = Best {
+        t: [f32::NEG_INFINITY; LANES],
+        id: [u32::MAX; LANES],
+    };
+    for l in 0..LANES {
+        if pk.active & (1 << l) != 0 {
+            best.t[l] = f32::INFINITY;
+        }
+    }
+    let rays = pk.active.count_ones() as u64;
+    if bvh.nodes.is_empty() {
+        return best;
+    }
+    let mut t_max = f32::INFINITY;
+    stack.clear();
+    stack.push(Entry {
+        code: 0,
+        t_near: 0.0,
+        parent: 0,
+        lane: 0,
+    });
+    while let Some(e) = stack.pop() {
+        if e.t_near > t_max * BOX_SLACK {
+            continue;
+        }
+        if STATS {
+            c.nodes_visited += rays;
+        }
+        if let Some((first, count)) = leaf_of(e.code) {
+            let mask = pk.ray_box(&bvh.nodes[e.parent as usize], e.lane as usize, &best.t);
+            if mask == 0 {
+                continue;
+            }
+            for tri in &bvh.tris[first..first + count] {
+                if STATS {
+                    c.ray_triangle_tests += mask.count_ones() as u64;
+                }
+                let (t, zero) = pk.triangle(&tri.p);
+                let id = tri.index;
+                let take = mask & !zero;
+                for l in 0..LANES {
+                    let m = (take >> l) & 1 != 0;
+                    let better = m
+                        & ((t[l] < best.t[l]) | ((t[l] == best.t[l]) & (id < best.id[l])))
+                        & (t[l] < f32::INFINITY);
+                    if better {
+                        best.t[l] = t[l];
+                        best.id[l] = id;
+                    }
+                }
+                let mut redo = mask & zero;
+                while redo != 0 {
+                    let l = redo.trailing_zeros() as usize;
+                    redo &= redo - 1;
+                    if let Some(t) = pk.exact(l, &tri.p) {
+                        let mut h = Hit {
+                            t: best.t[l],
+                            triangle: best.id[l],
+                        };
+                        h.update(t, id);
+                        best.t[l] = h.t;
+                        best.id[l] = h.triangle;
+                    }
+                }
+            }
+            t_max = packet_max(&best.t);
+            continue;
+        }
+        let node = &bvh.nodes[e.code as usize];
+        let (mut mask, t_near) = pk.ia_test(node, t_max);
+        // Nearest-first: push the hit children farthest first.
+        let mut order = [(0.0f32, 0usize); WIDTH];
+        let mut n = 0;
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            // Insertion sort, descending by entry bound.
+            let mut j = n;
+            while j > 0 && order[j - 1].0 < t_near[lane] {
+                order[j] = order[j - 1];
+                j -= 1;
+            }
+            order[j] = (t_near[lane], lane);
+            n += 1;
+        }
+        for &(t, lane) in &order[..n] {
+            stack.push(Entry {
+                code: node.child[lane],
+                t_near: t,
+                parent: e.code,
+                lane: lane as u32,
+            });
+        }
+    }
+    best
+}
+
+/// Traces the band of pixel rows `v0..v0 + PACKET_H` into `depth` / `ids` (the band's rows,
+/// `width` pixels each).
+#[inline(always)]
+fn trace_band<const STATS: bool>(
+    bvh: &Bvh,
+    camera: &Camera,
+    opts: &RenderOptions,
+    v0: u32,
+    depth: &mut [f32],
+    ids: &mut [i32],
+) -> Counters {
+    let mut c = Counters::default();
+    let (w, h) = (camera.width, camera.height);
+    let stride = opts.row_stride.max(1);
+    let mut stack = Vec::with_capacity(256);
+    let blank = Ray {
+        origin: Default::default(),
+        dir: Default::default(),
+    };
+    for u0 in (0..w).step_by(PACKET_W as usize) {
+        let mut rays = [blank; LANES];
+        let mut active = 0u32;
+        for (l, ray) in rays.iter_mut().enumerate() {
+            let (u, v) = (u0 + l as u32 % PACKET_W, v0 + l as u32 / PACKET_W);
+            if u < w && v < h && v % stride == 0 {
+                *ray = camera.ray(u, v);
+                active |= 1 << l;
+            }
+        }
+        if active == 0 {
+            continue;
+        }
+        let pk = Packet::new(rays, active);
+        let best = trace_packet::<STATS>(bvh, &pk, &mut stack, &mut c);
+        if STATS {
+            c.rays += active.count_ones() as u64;
+        }
+        for l in 0..LANES {
+            if active & (1 << l) == 0 {
+                continue;
+            }
+            let (u, v) = (u0 + l as u32 % PACKET_W, v0 + l as u32 / PACKET_W);
+            let hit = Hit {
+                t: best.t[l],
+                triangle: best.id[l],
+            };
+            let i = (v - v0) as usize * w as usize + u as usize;
+            depth[i] = depth_value(camera, opts.depth, u, v, &hit);
+            ids[i] = if hit.is_hit() { hit.triangle as i32 } else { -1 };
+        }
+    }
+    c
+}
+
+crate::simd_dispatch! {
+    fn band_plain(
+        bvh: &Bvh,
+        camera: &Camera,
+        opts: &RenderOptions,
+        v0: u32,
+        depth: &mut [f32],
+        ids: &mut [i32]
+    ) -> Counters {
+        trace_band::<false>(bvh, camera, opts, v0, depth, ids)
+    }
+}
+
+crate::simd_dispatch! {
+    fn band_stats(
+        bvh: &Bvh,
+        camera: &Camera,
+        opts: &RenderOptions,
+        v0: u32,
+        depth: &mut [f32],
+        ids: &mut [i32]
+    ) -> Counters {
+        trace_band::<true>(bvh, camera, opts, v0, depth, ids)
+    }
+}
+
+impl Bvh {
+    /// Renders one view (bands of [`PACKET_H`] rows in parallel on the current rayon pool).
+    pub(crate) fn render(&self, camera: &Camera, opts: &RenderOptions) -> (DepthImage, Counters) {
+        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+        let band = camera.width as usize * PACKET_H as usize;
+        let counters = image
+            .depth
+            .par_chunks_mut(band)
+            .zip(image.triangle_id.par_chunks_mut(band))
+            .enumerate()
+            .map(|(b, (depth, ids))| {
+                let v0 = b as u32 * PACKET_H;
+                if opts.stats {
+                    band_stats(self, camera, opts, v0, depth, ids)
+                } else {
+                    band_plain(self, camera, opts, v0, depth, ids)
+                }
+            })
+            .reduce(Counters::default, Counters::add);
+        (image, counters)
+    }
+}
+
+impl Renderer for BvhMethod {
+    fn method(&self) -> Method {
+        Method::Bvh
+    }
+
+    fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
+        let start = Instant::now();
+        let (image, counters) = self.bvh.render(camera, opts);
+        let mut stats = counters.into_stats(&image);
+        stats.trace_s = start.elapsed().as_secs_f64();
+        Rendered { image, stats }
+    }
+}
