@@ -66,7 +66,9 @@ fn check(scene: &Scene, naive: &Scene, cams: &[Camera], stride: u32) -> (usize, 
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let path = args.first().expect("usage: bvh_stats MESH [--views N] [--size S] [--big S]");
+    let path = args
+        .first()
+        .expect("usage: bvh_stats MESH [--views N] [--size S] [--big S]");
     let views = arg(&args, "--views", 20);
     let size = arg(&args, "--size", 256);
     let big = arg(&args, "--big", 1024);

@@ -10,6 +10,10 @@
 //! Node boxes are the min/max of the f32 triangle corners, merged with min/max only: every box
 //! contains its triangles exactly, no rounding anywhere.
 
+// Lane loops index several fixed-width arrays by lane on purpose: that is the form LLVM
+// auto-vectorises (see `PreparedRay::nearest_soa`).
+#![allow(clippy::needless_range_loop)]
+
 use rayon::prelude::*;
 
 use crate::mesh::Mesh;
@@ -64,15 +68,29 @@ pub struct Bounds4 {
 #[inline(always)]
 fn min4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
     // `a < b ? a : b` (not `f32::min`) compiles to one `minps`; inputs are never NaN.
-    [0, 1, 2, 3].map(|k| if a[k] < b[k] { a[k] } else { b[k] })
+    // Dead end: `[0, 1, 2, 3].map(..)` here was not inlined (a `try_map` call per use) and
+    // made the whole build three times slower.
+    let mut r = a;
+    for k in 0..4 {
+        r[k] = if a[k] < b[k] { a[k] } else { b[k] };
+    }
+    r
 }
 #[inline(always)]
 fn max4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
-    [0, 1, 2, 3].map(|k| if a[k] > b[k] { a[k] } else { b[k] })
+    let mut r = a;
+    for k in 0..4 {
+        r[k] = if a[k] > b[k] { a[k] } else { b[k] };
+    }
+    r
 }
 #[inline(always)]
 fn add4(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
-    [0, 1, 2, 3].map(|k| a[k] + b[k])
+    let mut r = a;
+    for k in 0..4 {
+        r[k] = a[k] + b[k];
+    }
+    r
 }
 
 impl Bounds4 {
@@ -98,8 +116,10 @@ impl Bounds4 {
         if self.is_empty() {
             return 0.0;
         }
-        let d = [0, 1, 2].map(|k| self.hi[k] as f64 - self.lo[k] as f64);
-        d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+        let dx = self.hi[0] as f64 - self.lo[0] as f64;
+        let dy = self.hi[1] as f64 - self.lo[1] as f64;
+        let dz = self.hi[2] as f64 - self.lo[2] as f64;
+        dx * dy + dy * dz + dz * dx
     }
     pub fn min3(&self) -> [f32; 3] {
         [self.lo[0], self.lo[1], self.lo[2]]
@@ -214,16 +234,20 @@ const EMPTY_BIN: Bin = Bin {
 struct Binner {
     cmin: [f32; 4],
     scale: [f32; 4],
+    /// Bins in use: [`BINS`], or fewer for small nodes (at most one per primitive, at least 4):
+    /// evaluating 16 bins for 3 primitives made small nodes cost as much as big ones.
+    nbins: usize,
 }
 
 impl Binner {
-    fn new(cb: &Bounds4) -> Binner {
+    fn new(cb: &Bounds4, n: usize) -> Binner {
+        let nbins = n.clamp(4, BINS);
         let mut scale = [0.0; 4];
         for k in 0..3 {
             let extent = cb.hi[k] - cb.lo[k];
-            // Just under BINS / extent, so the largest centroid lands in the last bin.
+            // Just under nbins / extent, so the largest centroid lands in the last bin.
             scale[k] = if extent > 0.0 {
-                BINS as f32 * 0.999_99 / extent
+                nbins as f32 * 0.999_99 / extent
             } else {
                 0.0
             };
@@ -231,18 +255,37 @@ impl Binner {
         Binner {
             cmin: cb.lo,
             scale,
+            nbins,
         }
     }
     #[inline(always)]
     fn bins(&self, c: [f32; 4]) -> [usize; 3] {
-        let f = [0, 1, 2, 3].map(|k| (c[k] - self.cmin[k]) * self.scale[k]);
-        // `as` saturates (NaN -> 0); the clamp keeps rounding at the top inside.
-        [0, 1, 2].map(|k| (f[k] as usize).min(BINS - 1))
+        let mut f = [0i32; 4];
+        for k in 0..4 {
+            f[k] = ((c[k] - self.cmin[k]) * self.scale[k]) as i32;
+        }
+        // The value is finite and >= 0; the clamp keeps rounding at the top inside.
+        // Dead end: `as usize` (f32 -> u64, saturating) took a fifth of the build on the
+        // baseline target; `as i32` is one `cvttps2dq` for all four lanes.
+        let top = self.nbins as i32 - 1;
+        [
+            f[0].min(top) as usize,
+            f[1].min(top) as usize,
+            f[2].min(top) as usize,
+        ]
+    }
+    #[inline(always)]
+    fn bin(&self, c: [f32; 4], axis: usize) -> usize {
+        let f = ((c[axis] - self.cmin[axis]) * self.scale[axis]) as i32;
+        f.min(self.nbins as i32 - 1) as usize
     }
 }
 
-fn bin_prims(prims: &[PrimRef], binner: &Binner) -> Bins {
-    let mut bins = [[EMPTY_BIN; BINS]; 3];
+/// Bins `prims` into `bins` (only the first `binner.nbins` of each axis are reset and used).
+fn bin_into(prims: &[PrimRef], binner: &Binner, bins: &mut Bins) {
+    for axis_bins in bins.iter_mut() {
+        axis_bins[..binner.nbins].fill(EMPTY_BIN);
+    }
     for p in prims {
         let b = binner.bins(p.centroid2());
         for (axis, &i) in b.iter().enumerate() {
@@ -251,6 +294,11 @@ fn bin_prims(prims: &[PrimRef], binner: &Binner) -> Bins {
             bin.count += 1;
         }
     }
+}
+
+fn bin_prims(prims: &[PrimRef], binner: &Binner) -> Bins {
+    let mut bins = [[EMPTY_BIN; BINS]; 3];
+    bin_into(prims, binner, &mut bins);
     bins
 }
 
@@ -280,23 +328,30 @@ fn best_split(bins: &Bins, binner: &Binner) -> Option<Split> {
         if binner.scale[axis] == 0.0 {
             continue;
         }
-        let bs = &bins[axis];
-        // Sweep from the right: boxes and counts of bins i.. .
+        let nb = binner.nbins;
+        let bs = &bins[axis][..nb];
+        // Sweep from the right: boxes and counts of bins i.. (empty bins change nothing).
         let mut right_b = [Bounds4::EMPTY; BINS];
         let mut right_n = [0u32; BINS];
         let (mut acc, mut n) = (Bounds4::EMPTY, 0);
-        for i in (1..BINS).rev() {
-            acc = acc.union(&bs[i].b);
-            n += bs[i].count;
+        for i in (1..nb).rev() {
+            if bs[i].count > 0 {
+                acc = acc.union(&bs[i].b);
+                n += bs[i].count;
+            }
             right_b[i] = acc;
             right_n[i] = n;
         }
         let (mut left, mut nl) = (Bounds4::EMPTY, 0);
-        for i in 1..BINS {
+        for i in 1..nb {
+            // A border after an empty bin repeats the previous one.
+            if bs[i - 1].count == 0 {
+                continue;
+            }
             left = left.union(&bs[i - 1].b);
             nl += bs[i - 1].count;
             let nr = right_n[i];
-            if nl == 0 || nr == 0 {
+            if nr == 0 {
                 continue;
             }
             let cost = left.half_area() * nl as f64 + right_b[i].half_area() * nr as f64;
@@ -326,7 +381,7 @@ fn partition(
     let (mut i, mut j) = (0, prims.len());
     while i < j {
         let c = prims[i].centroid2();
-        if binner.bins(c)[axis] < bin {
+        if binner.bin(c, axis) < bin {
             cl.grow(c, c);
             i += 1;
         } else {
@@ -359,6 +414,7 @@ fn build_rec(
     bounds: Bounds4,
     cbounds: Bounds4,
     depth: usize,
+    scratch: &mut Bins,
 ) -> Acc {
     let n = prims.len();
     debug_assert_eq!(nodes.len(), 2 * n - 1);
@@ -375,16 +431,41 @@ fn build_rec(
     if n == 1 {
         return leaf(nodes);
     }
-    let binner = Binner::new(&cbounds);
-    let bins = if n > PAR_BINNING {
-        prims
+    if n == 2 {
+        // Half of all nodes: decide in closed form, without bins.
+        let (a, b) = (&prims[0], &prims[1]);
+        let (ba, bb) = (
+            Bounds4 { lo: a.lo, hi: a.hi },
+            Bounds4 { lo: b.lo, hi: b.hi },
+        );
+        let split_cost = area * COST_NODE + (ba.half_area() + bb.half_area()) * COST_TRIANGLE;
+        if area * 2.0 * COST_TRIANGLE <= split_cost {
+            return leaf(nodes);
+        }
+        nodes[0] = BinNode::new(&bounds, slot + 1, slot + 2);
+        nodes[1] = BinNode::new(&ba, first, BinNode::LEAF | 1);
+        nodes[2] = BinNode::new(&bb, first + 1, BinNode::LEAF | 1);
+        return Acc {
+            nodes: 3,
+            leaves: 2,
+            max_depth: depth + 1,
+            cost: split_cost,
+        };
+    }
+    let binner = Binner::new(&cbounds, n);
+    // Dead end: returning the 1.7 kB of bins by value from every node (and resetting all 16
+    // of them for a node of 3 primitives) cost a tenth of the build in `memmove`/`memset`;
+    // one scratch array per task, reset only where used, is passed down instead.
+    if n > PAR_BINNING {
+        *scratch = prims
             .par_chunks(PAR_BINNING / 4)
             .map(|c| bin_prims(c, &binner))
-            .reduce(|| [[EMPTY_BIN; BINS]; 3], merge_bins)
+            .reduce(|| [[EMPTY_BIN; BINS]; 3], merge_bins);
     } else {
-        bin_prims(prims, &binner)
-    };
-    let split = best_split(&bins, &binner);
+        bin_into(prims, &binner, scratch);
+    }
+    let bins: &Bins = scratch;
+    let split = best_split(bins, &binner);
     let leaf_cost = area * n as f64 * COST_TRIANGLE;
     let (mid, lb, rb, lcb, rcb) = match split {
         Some(s) => {
@@ -416,13 +497,16 @@ fn build_rec(
     let rfirst = first + mid as u32;
     let (l, r) = if n > PAR_SUBTREE {
         rayon::join(
-            || build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1),
-            || build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1),
+            || build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1, scratch),
+            || {
+                let mut own = [[EMPTY_BIN; BINS]; 3];
+                build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1, &mut own)
+            },
         )
     } else {
         (
-            build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1),
-            build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1),
+            build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1, scratch),
+            build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1, scratch),
         )
     };
     Acc {
@@ -465,15 +549,22 @@ impl BinaryBvh {
                 stats: BuildStats::default(),
             };
         }
-        let (bounds, cbounds) = prims
-            .par_chunks(1 << 14)
-            .map(bounds_of)
-            .reduce(
-                || (Bounds4::EMPTY, Bounds4::EMPTY),
-                |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
-            );
+        let (bounds, cbounds) = prims.par_chunks(1 << 14).map(bounds_of).reduce(
+            || (Bounds4::EMPTY, Bounds4::EMPTY),
+            |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
+        );
         let mut nodes = vec![BinNode::UNUSED; 2 * n - 1];
-        let acc = build_rec(&mut prims, 0, &mut nodes, 0, bounds, cbounds, 0);
+        let mut scratch = [[EMPTY_BIN; BINS]; 3];
+        let acc = build_rec(
+            &mut prims,
+            0,
+            &mut nodes,
+            0,
+            bounds,
+            cbounds,
+            0,
+            &mut scratch,
+        );
         let root_area = bounds.half_area();
         // A flat (zero-area) root: fall back to counts, so the cost stays finite.
         let sah_cost = if root_area > 0.0 {

@@ -7,6 +7,10 @@
 //! Rust never contracts or reassociates float operations, so every level computes the same
 //! IEEE results.
 
+// Lane loops index several fixed-width arrays by lane on purpose: that is the form LLVM
+// auto-vectorises (see `PreparedRay::nearest_soa`).
+#![allow(clippy::needless_range_loop)]
+
 use crate::camera::Ray;
 use crate::intersect::PreparedRay;
 
@@ -203,7 +207,14 @@ impl Packet {
                     let mut lo = f32::INFINITY;
                     let mut hi = f32::NEG_INFINITY;
                     for q in 0..4 {
-                        lo = fmin(lo, if pn[q].is_nan() { f32::NEG_INFINITY } else { pn[q] });
+                        lo = fmin(
+                            lo,
+                            if pn[q].is_nan() {
+                                f32::NEG_INFINITY
+                            } else {
+                                pn[q]
+                            },
+                        );
                         hi = fmax(hi, if pf[q].is_nan() { f32::INFINITY } else { pf[q] });
                     }
                     tn[c] = fmax(tn[c], lo);

@@ -15,6 +15,10 @@
 //! whose entry is `<=` the best distance (times [`BOX_SLACK`]), so an equal-`t` hit with a lower
 //! index is still found.
 
+// Lane loops index several fixed-width arrays by lane on purpose: that is the form LLVM
+// auto-vectorises (see `PreparedRay::nearest_soa`).
+#![allow(clippy::needless_range_loop)]
+
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -63,7 +67,9 @@ struct Best {
 
 #[inline(always)]
 fn packet_max(t: &F) -> f32 {
-    t.iter().copied().fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
+    t.iter()
+        .copied()
+        .fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
 }
 
 /// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds the packet's active
@@ -221,7 +227,11 @@ fn trace_band<const STATS: bool>(
             };
             let i = (v - v0) as usize * w as usize + u as usize;
             depth[i] = depth_value(camera, opts.depth, u, v, &hit);
-            ids[i] = if hit.is_hit() { hit.triangle as i32 } else { -1 };
+            ids[i] = if hit.is_hit() {
+                hit.triangle as i32
+            } else {
+                -1
+            };
         }
     }
     c
@@ -287,5 +297,35 @@ impl Renderer for BvhMethod {
         let mut stats = counters.into_stats(&image);
         stats.trace_s = start.elapsed().as_secs_f64();
         Rendered { image, stats }
+    }
+}
+
+crate::simd_dispatch! {
+    fn rays_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut Vec<Hit>) -> () {
+        let mut stack = Vec::with_capacity(256);
+        let mut c = Counters::default();
+        for chunk in rays.chunks(LANES) {
+            let mut lanes = [chunk[0]; LANES];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let active = u32::MAX >> (32 - chunk.len());
+            let best = trace_packet::<false>(bvh, &Packet::new(lanes, active), &mut stack, &mut c);
+            out.extend((0..chunk.len()).map(|l| Hit {
+                t: best.t[l],
+                triangle: best.id[l],
+            }));
+        }
+    }
+}
+
+impl Bvh {
+    /// The nearest hit of each ray (any origins and directions, `dir` not normalised; the shared
+    /// test and tie rule), traced in packets of [`LANES`] consecutive rays: coherent rays are
+    /// fastest, incoherent ones are still exact.
+    pub fn intersect_rays(&self, rays: &[Ray]) -> Vec<Hit> {
+        let mut out = Vec::with_capacity(rays.len());
+        if !rays.is_empty() {
+            rays_dispatch(self, rays, &mut out);
+        }
+        out
     }
 }
