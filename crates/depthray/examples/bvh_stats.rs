@@ -1,6 +1,6 @@
 //! Build and render statistics of the `bvh` method on one mesh, validated against `naive`.
 //!
-//! `cargo run --release --example bvh_stats -- MESH [--views N] [--size S] [--big S]`
+//! `cargo run --release --example bvh_stats -- MESH [--views N] [--size S] [--big S] [--no-check]`
 //!
 //! Prints the build time (best of 5), SAH cost, node/leaf counts, depth; the per-view render
 //! time for `fibonacci:N` views at S² and for one view at BIG² (perspective fitted cameras,
@@ -20,6 +20,19 @@ fn arg(args: &[String], name: &str, default: u32) -> u32 {
         .and_then(|i| args.get(i + 1))
         .map(|v| v.parse().expect("an integer"))
         .unwrap_or(default)
+}
+
+/// CPU seconds used by this process so far (user + system, from `/proc/self/stat`; 0 where
+/// that is unavailable): with other jobs on the machine, wall time alone says little.
+fn cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
 }
 
 /// Best-of-3 seconds per view over `cams` (after one warm-up pass).
@@ -82,16 +95,18 @@ fn main() {
 
     let mut build_s = f64::INFINITY;
     let mut bvh = None;
+    let cpu0 = cpu_s();
     for _ in 0..5 {
         let t = Instant::now();
         let b = Bvh::build(&mesh);
         build_s = build_s.min(t.elapsed().as_secs_f64());
         bvh = Some(b);
     }
+    let build_cpu = (cpu_s() - cpu0) / 5.0;
     let bvh = bvh.unwrap();
     let s = bvh.build_stats();
     println!(
-        "build: {:.4} s (best of 5); SAH cost {:.2} (all-in-one-leaf {}); binary nodes {}, leaves {}, \
+        "build: {:.4} s (best of 5; {build_cpu:.3} CPU s per build, mean); SAH cost {:.2} (all-in-one-leaf {}); binary nodes {}, leaves {}, \
          max depth {}; wide nodes {}, wide depth {}; {:.2} triangles per leaf",
         build_s,
         s.sah_cost,
@@ -137,7 +152,11 @@ fn main() {
         // Naive's cost grows with triangles x rays: sample rows to keep it near 2e9 tests.
         let tests = mesh.num_triangles() as f64 * px * cams.len() as f64;
         let stride = ((tests / 2e9).ceil() as u32).clamp(1, cams[0].height);
-        let (bad, compared) = check(&scene, &naive, cams, stride);
+        let (bad, compared) = if args.iter().any(|a| a == "--no-check") {
+            (0, 0)
+        } else {
+            check(&scene, &naive, cams, stride)
+        };
         println!(
             "{what}: {:.3} ms per view, {:.1} Mrays/s; per ray {:.1} nodes, {:.2} triangles; \
              hits {:.1} %; equals naive on {compared} sampled pixels (every {stride}th row): {}",

@@ -23,6 +23,11 @@ use crate::mesh::Mesh;
 pub const BINS: usize = 16;
 /// The most triangles a leaf may hold (the SAH usually stops earlier).
 pub const MAX_LEAF: usize = 8;
+/// Nodes of at most this many triangles become leaves without evaluating the SAH. The
+/// bottom levels hold most of the nodes, and a packet tests a leaf triangle for all its rays
+/// in one kernel, so small leaves gain little: with 4, the Dragon's build has about half the
+/// nodes and the render is no slower (see the report in `bvh_stats`).
+pub const MIN_LEAF: usize = 4;
 /// SAH cost of visiting a node, relative to one ray–triangle test.
 pub const COST_NODE: f64 = 1.0;
 /// SAH cost of one ray–triangle test.
@@ -234,14 +239,14 @@ const EMPTY_BIN: Bin = Bin {
 struct Binner {
     cmin: [f32; 4],
     scale: [f32; 4],
-    /// Bins in use: [`BINS`], or fewer for small nodes (at most one per primitive, at least 4):
-    /// evaluating 16 bins for 3 primitives made small nodes cost as much as big ones.
+    /// Bins in use: [`BINS`], or fewer for small nodes (one per two primitives, at least 4):
+    /// evaluating 16 bins for 6 primitives made small nodes cost as much as big ones.
     nbins: usize,
 }
 
 impl Binner {
     fn new(cb: &Bounds4, n: usize) -> Binner {
-        let nbins = n.clamp(4, BINS);
+        let nbins = (n / 2).clamp(4, BINS);
         let mut scale = [0.0; 4];
         for k in 0..3 {
             let extent = cb.hi[k] - cb.lo[k];
@@ -377,20 +382,24 @@ fn partition(
     axis: usize,
     bin: usize,
 ) -> (usize, Bounds4, Bounds4) {
+    // Lomuto-style and branchless: every element is swapped to the left end or onto itself.
+    // Dead end: the Hoare loop with a data-dependent branch per element mispredicted on
+    // about half of them and was the largest single cost of the build.
     let (mut cl, mut cr) = (Bounds4::EMPTY, Bounds4::EMPTY);
-    let (mut i, mut j) = (0, prims.len());
-    while i < j {
+    let inf = [f32::INFINITY; 4];
+    let ninf = [f32::NEG_INFINITY; 4];
+    let mut j = 0;
+    for i in 0..prims.len() {
         let c = prims[i].centroid2();
-        if binner.bin(c, axis) < bin {
-            cl.grow(c, c);
-            i += 1;
-        } else {
-            cr.grow(c, c);
-            j -= 1;
-            prims.swap(i, j);
-        }
+        let left = binner.bin(c, axis) < bin;
+        let (lc, rc) = if left { (c, inf) } else { (inf, c) };
+        let (lh, rh) = if left { (c, ninf) } else { (ninf, c) };
+        cl.grow(lc, lh);
+        cr.grow(rc, rh);
+        prims.swap(i, j);
+        j += left as usize;
     }
-    (i, cl, cr)
+    (j, cl, cr)
 }
 
 fn bounds_of(prims: &[PrimRef]) -> (Bounds4, Bounds4) {
@@ -428,7 +437,7 @@ fn build_rec(
             cost: area * n as f64 * COST_TRIANGLE,
         }
     };
-    if n == 1 {
+    if n <= MIN_LEAF {
         return leaf(nodes);
     }
     if n == 2 {

@@ -50,13 +50,13 @@ impl BvhMethod {
 }
 
 /// A deferred child: its code (inner node index or leaf code), a lower bound of its entry
-/// distance, and where its box is (`parent` node, `lane`), for the per-ray test of a leaf.
+/// distance, and the mask of rays that enter its box.
 #[derive(Clone, Copy)]
 struct Entry {
     code: u32,
     t_near: f32,
-    parent: u32,
-    lane: u32,
+    /// The rays that passed this child's box (per-ray test at push time).
+    mask: u32,
 }
 
 /// The nearest hits of one packet: `t` and triangle per lane (`u32::MAX`: none).
@@ -72,9 +72,16 @@ fn packet_max(t: &F) -> f32 {
         .fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
 }
 
-/// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds the packet's active
-/// rays for every inner node tested and every leaf entered (a node visit serves each of them),
-/// `ray_triangle_tests` adds the rays that pass a leaf's box for each of its triangles.
+/// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds, for every inner node
+/// tested and every leaf entered, the rays of the packet still active there (those whose own
+/// slab test passed the node's box); `ray_triangle_tests` adds those rays for each triangle
+/// of a leaf.
+///
+/// Masked packet traversal: the interval test culls children for the whole packet (cheap, one
+/// test for all children); each surviving child is then tested per ray, and only the rays that
+/// enter it go on. Without the per-ray step a 4x4 packet at 256x256 on the Dragon (30 triangles
+/// per pixel) visited 204 nodes per ray, because the packet's frustum overlaps many boxes that
+/// no ray of the packet enters.
 #[inline(always)]
 fn trace_packet<const STATS: bool>(
     bvh: &Bvh,
@@ -91,7 +98,6 @@ fn trace_packet<const STATS: bool>(
             best.t[l] = f32::INFINITY;
         }
     }
-    let rays = pk.active.count_ones() as u64;
     if bvh.nodes.is_empty() {
         return best;
     }
@@ -100,21 +106,17 @@ fn trace_packet<const STATS: bool>(
     stack.push(Entry {
         code: 0,
         t_near: 0.0,
-        parent: 0,
-        lane: 0,
+        mask: pk.active,
     });
     while let Some(e) = stack.pop() {
         if e.t_near > t_max * BOX_SLACK {
             continue;
         }
         if STATS {
-            c.nodes_visited += rays;
+            c.nodes_visited += e.mask.count_ones() as u64;
         }
         if let Some((first, count)) = leaf_of(e.code) {
-            let mask = pk.ray_box(&bvh.nodes[e.parent as usize], e.lane as usize, &best.t);
-            if mask == 0 {
-                continue;
-            }
+            let mask = e.mask;
             for tri in &bvh.tris[first..first + count] {
                 if STATS {
                     c.ray_triangle_tests += mask.count_ones() as u64;
@@ -153,26 +155,29 @@ fn trace_packet<const STATS: bool>(
         let node = &bvh.nodes[e.code as usize];
         let (mut mask, t_near) = pk.ia_test(node, t_max);
         // Nearest-first: push the hit children farthest first.
-        let mut order = [(0.0f32, 0usize); WIDTH];
+        let mut order = [(0.0f32, 0usize, 0u32); WIDTH];
         let mut n = 0;
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
             mask &= mask - 1;
+            let rays = pk.ray_box(node, lane, &best.t) & e.mask;
+            if rays == 0 {
+                continue;
+            }
             // Insertion sort, descending by entry bound.
             let mut j = n;
             while j > 0 && order[j - 1].0 < t_near[lane] {
                 order[j] = order[j - 1];
                 j -= 1;
             }
-            order[j] = (t_near[lane], lane);
+            order[j] = (t_near[lane], lane, rays);
             n += 1;
         }
-        for &(t, lane) in &order[..n] {
+        for &(t, lane, rays) in &order[..n] {
             stack.push(Entry {
                 code: node.child[lane],
                 t_near: t,
-                parent: e.code,
-                lane: lane as u32,
+                mask: rays,
             });
         }
     }

@@ -172,10 +172,14 @@ fn flatten(bin: &[BinNode], slot: u32, out: &mut Vec<WideNode>, depth: usize) ->
     let me = out.len();
     out.push(EMPTY_NODE);
     let root = &bin[slot as usize];
-    let mut kids: Vec<u32> = vec![root.a, root.b];
-    while kids.len() < WIDTH {
+    // A fixed array, not a `Vec`: one heap allocation per node was a fifth of the flattening.
+    let mut kids = [0u32; WIDTH];
+    kids[0] = root.a;
+    kids[1] = root.b;
+    let mut len = 2;
+    while len < WIDTH {
         // Open the inner child with the largest surface area.
-        let best = kids
+        let best = kids[..len]
             .iter()
             .enumerate()
             .filter(|(_, &s)| !bin[s as usize].is_leaf())
@@ -187,12 +191,14 @@ fn flatten(bin: &[BinNode], slot: u32, out: &mut Vec<WideNode>, depth: usize) ->
             .map(|(i, _)| i);
         let Some(i) = best else { break };
         let s = kids[i] as usize;
+        kids.copy_within(i + 1..len, i + 2);
         kids[i] = bin[s].a;
-        kids.insert(i + 1, bin[s].b);
+        kids[i + 1] = bin[s].b;
+        len += 1;
     }
     let mut node = EMPTY_NODE;
     let mut deepest = depth;
-    for (lane, &s) in kids.iter().enumerate() {
+    for (lane, &s) in kids[..len].iter().enumerate() {
         let b = &bin[s as usize];
         set_lane(&mut node, lane, b);
         node.child[lane] = if b.is_leaf() {
