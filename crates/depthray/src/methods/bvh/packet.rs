@@ -88,28 +88,9 @@ fn fmax(a: f32, b: f32) -> f32 {
     }
 }
 
-/// `PreparedRay::new`'s frame, the same operations in the same order.
-#[inline(always)]
-pub fn woop_frame(d: [f32; 3]) -> ([usize; 3], [f32; 3]) {
-    let (ax, ay, az) = (d[0].abs(), d[1].abs(), d[2].abs());
-    let kz = if ax > ay && ax > az {
-        0
-    } else if ay > az {
-        1
-    } else {
-        2
-    };
-    let mut kx = if kz == 2 { 0 } else { kz + 1 };
-    let mut ky = if kx == 2 { 0 } else { kx + 1 };
-    if d[kz] < 0.0 {
-        std::mem::swap(&mut kx, &mut ky);
-    }
-    let dz = d[kz];
-    ([kx, ky, kz], [d[kx] / dz, d[ky] / dz, 1.0 / dz])
-}
-
 impl Packet {
     /// A packet from `rays`; lanes whose bit is clear in `active` are ignored (`active != 0`).
+    #[inline(always)]
     pub fn new(mut rays: [Ray; LANES], active: u32) -> Packet {
         debug_assert!(active != 0);
         let first = active.trailing_zeros() as usize;
@@ -129,28 +110,65 @@ impl Packet {
             uniform: None,
             ia: [IaAxis::default(); 3],
         };
-        let mut uniform = true;
-        let mut k0 = [0usize; 3];
+        // `PreparedRay::new`'s frame as lane loops with selects, so that this setup vectorises
+        // (one lane at a time, with branches, it was a fifth of the render at 1024x1024). The
+        // values selected and the divisions are exactly those of `PreparedRay::new`.
+        let mut d = [[0.0f32; LANES]; 3];
         for (l, r) in rays.iter().enumerate() {
-            let o = r.origin.to_array();
-            let d = r.dir.to_array();
-            let (k, s) = woop_frame(d);
-            if l == 0 {
-                k0 = k;
-            }
-            uniform &= k == k0;
+            let (o, dir) = (r.origin.to_array(), r.dir.to_array());
             for a in 0..3 {
                 p.o[a][l] = o[a];
-                p.inv[a][l] = 1.0 / d[a];
-                p.k[a][l] = k[a] as u32;
-                p.s[a][l] = s[a];
-                p.ok[a][l] = o[k[a]];
+                d[a][l] = dir[a];
             }
         }
+        let sel = |k: u32, v: [f32; 3]| {
+            if k == 0 {
+                v[0]
+            } else if k == 1 {
+                v[1]
+            } else {
+                v[2]
+            }
+        };
+        for l in 0..LANES {
+            let dl = [d[0][l], d[1][l], d[2][l]];
+            let ol = [p.o[0][l], p.o[1][l], p.o[2][l]];
+            let (ax, ay, az) = (dl[0].abs(), dl[1].abs(), dl[2].abs());
+            let kz: u32 = if ax > ay && ax > az {
+                0
+            } else if ay > az {
+                1
+            } else {
+                2
+            };
+            let kx0 = if kz == 2 { 0 } else { kz + 1 };
+            let ky0 = if kx0 == 2 { 0 } else { kx0 + 1 };
+            let dz = sel(kz, dl);
+            let (kx, ky) = if dz < 0.0 { (ky0, kx0) } else { (kx0, ky0) };
+            p.k[0][l] = kx;
+            p.k[1][l] = ky;
+            p.k[2][l] = kz;
+            p.s[0][l] = sel(kx, dl) / dz;
+            p.s[1][l] = sel(ky, dl) / dz;
+            p.s[2][l] = 1.0 / dz;
+            p.ok[0][l] = sel(kx, ol);
+            p.ok[1][l] = sel(ky, ol);
+            p.ok[2][l] = sel(kz, ol);
+            for a in 0..3 {
+                p.inv[a][l] = 1.0 / dl[a];
+            }
+        }
+        let k0 = [p.k[0][0], p.k[1][0], p.k[2][0]];
+        let mut same = true;
+        for l in 0..LANES {
+            same &= (p.k[0][l] == k0[0]) & (p.k[1][l] == k0[1]) & (p.k[2][l] == k0[2]);
+        }
+        let uniform = same;
+        let k0 = k0.map(|k| k as usize);
         p.uniform = uniform.then_some(k0);
         for a in 0..3 {
-            let neg = rays.iter().all(|r| r.dir.axis(a).is_sign_negative());
-            let pos = rays.iter().all(|r| r.dir.axis(a).is_sign_positive());
+            let neg = d[a].iter().all(|v| v.is_sign_negative());
+            let pos = d[a].iter().all(|v| v.is_sign_positive());
             let (o, inv) = (&p.o[a], &p.inv[a]);
             p.ia[a] = IaAxis {
                 o_lo: o.iter().copied().fold(f32::INFINITY, fmin),
