@@ -18,15 +18,17 @@ use rayon::prelude::*;
 
 use crate::mesh::Mesh;
 
-/// Centroid bins per axis. 16 is Wald's choice; 32 gave a 1-2 % lower SAH cost on the Dragon
-/// and a slower build, no faster render.
+/// Centroid bins per axis (Wald's choice). 8 bins gave a 1.6 % higher SAH cost on the Dragon
+/// (49.9 against 49.1, before leaves of up to 4 were made without the SAH); the build-time
+/// difference was lost in the noise of the shared machine.
 pub const BINS: usize = 16;
 /// The most triangles a leaf may hold (the SAH usually stops earlier).
 pub const MAX_LEAF: usize = 8;
 /// Nodes of at most this many triangles become leaves without evaluating the SAH. The
 /// bottom levels hold most of the nodes, and a packet tests a leaf triangle for all its rays
-/// in one kernel, so small leaves gain little: with 4, the Dragon's build has about half the
-/// nodes and the render is no slower (see the report in `bvh_stats`).
+/// in one kernel, so small leaves gain little. Measured on the Dragon: binary nodes 959k ->
+/// 576k, SAH cost 49.1 -> 50.2, build CPU time about -15 %; render-time differences stayed
+/// within the noise of the shared machine.
 pub const MIN_LEAF: usize = 4;
 /// SAH cost of visiting a node, relative to one ray–triangle test.
 pub const COST_NODE: f64 = 1.0;

@@ -9,9 +9,8 @@
 use super::build::{BinNode, BinaryBvh, BuildStats, MAX_TRIANGLES};
 use crate::mesh::Mesh;
 
-/// Children per wide node.
-///
-/// Dead end: 8-wide nodes (256 bytes) were tried with the same traversal; see `traverse.rs`.
+/// Children per wide node. (8-wide nodes, 256 bytes, one AVX2 register per coordinate, have
+/// not been tried yet.)
 pub const WIDTH: usize = 4;
 
 /// A wide node: the boxes of up to [`WIDTH`] children, each coordinate as a lane array, so one
