@@ -7,12 +7,14 @@
 //! | `enhanced-fast` | [`enhanced_fast`] | its idea with the scan bounded from below |
 //! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
 //! | `raster` | [`raster`] | exact rasterizer: fixed point, top-left rule, tiles in parallel |
+//! | `bvh` | [`bvh`] | binned-SAH BVH, 4-wide SIMD nodes, 4x4 ray packets; built once per mesh |
 //!
 //! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
 //! [`crate::intersect::PreparedRay::intersect`] under the shared tie rule, so their images are
 //! identical bit for bit (depth and triangle id). How close each method is to `naive` is its
 //! [`Exactness`].
 
+pub mod bvh;
 pub mod enhanced;
 pub mod enhanced_fast;
 pub mod naive;
@@ -39,6 +41,7 @@ pub enum Method {
     EnhancedFast,
     ZbufferNaive,
     Raster,
+    Bvh,
 }
 
 /// How a method's image relates to `naive`'s.
@@ -56,12 +59,13 @@ pub enum Exactness {
 }
 
 impl Method {
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Naive,
         Method::Enhanced,
         Method::EnhancedFast,
         Method::ZbufferNaive,
         Method::Raster,
+        Method::Bvh,
     ];
 
     pub fn name(self) -> &'static str {
@@ -71,6 +75,7 @@ impl Method {
             Method::EnhancedFast => "enhanced-fast",
             Method::ZbufferNaive => "zbuffer-naive",
             Method::Raster => "raster",
+            Method::Bvh => "bvh",
         }
     }
 
@@ -90,7 +95,9 @@ impl Method {
     /// How the method's image relates to `naive`'s.
     pub fn exactness(self) -> Exactness {
         match self {
-            Method::Naive | Method::Enhanced | Method::EnhancedFast => Exactness::Bitwise,
+            Method::Naive | Method::Enhanced | Method::EnhancedFast | Method::Bvh => {
+                Exactness::Bitwise
+            }
             Method::ZbufferNaive => Exactness::Holes,
             // Depth from the shared ray test of the winning triangle: bit-identical wherever
             // the same triangle wins (see `raster`'s module docs).
@@ -158,6 +165,7 @@ impl Scene {
             Method::EnhancedFast => Box::new(enhanced_fast::EnhancedFast::new(mesh.clone())),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
             Method::Raster => Box::new(raster::Raster::new(mesh.clone())),
+            Method::Bvh => Box::new(bvh::BvhMethod::new(mesh.clone())),
         };
         Ok(Scene {
             mesh,
