@@ -243,7 +243,8 @@ pub(crate) fn depth_value(camera: &Camera, kind: DepthKind, u: u32, v: u32, hit:
     }
     match kind {
         DepthKind::Z => hit.t,
-        DepthKind::Distance => (hit.t as f64 * camera.distance_per_z(u, v)) as f32,
+        // A hit stays a finite depth even where the distance overflows f32 (t near f32::MAX).
+        DepthKind::Distance => ((hit.t as f64 * camera.distance_per_z(u, v)) as f32).min(f32::MAX),
     }
 }
 

@@ -213,13 +213,18 @@ impl Renderer for Raster {
                         if tri == u32::MAX {
                             continue;
                         }
-                        n += 1;
                         let (uu, vv) = (u as u32, v as u32);
                         let [p0, p1, p2] = self.mesh.corners(tri as usize);
                         let ray = PreparedRay::new(&camera.ray(uu, vv));
-                        let t = ray
-                            .intersect(p0, p1, p2)
-                            .unwrap_or_else(|| p.frame.z_of_key(key[s]) as f32);
+                        // If the 3D test misses the triangle the 2D test chose (a tie on its
+                        // edge), the interpolated depth stands in — unless it is not a usable
+                        // depth (coordinates near f32's range overflow it): then a miss.
+                        let t = ray.intersect(p0, p1, p2).or_else(|| {
+                            let z = p.frame.z_of_key(key[s]) as f32;
+                            (z.is_finite() && z > 0.0).then_some(z)
+                        });
+                        let Some(t) = t else { continue };
+                        n += 1;
                         let hit = Hit { t, triangle: tri };
                         depth_row[u] = depth_value(camera, opts.depth, uu, vv, &hit);
                         id_row[u] = tri as i32;
