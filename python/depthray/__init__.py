@@ -34,7 +34,7 @@ from ._core import Camera, Mesh, Scene
 
 __version__: str = _core.__version__
 METHODS: Tuple[str, ...] = tuple(_core.METHODS)
-DEFAULT_METHOD = "enhanced"
+DEFAULT_METHOD = "auto"
 
 __all__ = [
     "Camera",
@@ -150,7 +150,7 @@ def render(
     """Renders one view. Returns the (H, W) float32 depth array, or with ``full=True`` a
     :class:`RenderResult` with triangle ids and statistics (counters gathered). ``threads=0``
     uses every core. The GIL is released while rendering."""
-    scene = Scene(as_mesh(mesh), method)
+    scene = Scene(as_mesh(mesh), method, 1, camera.width, camera.height)
     r = _render(scene, camera, depth, full, threads)
     return r if full else r.depth
 
@@ -192,7 +192,7 @@ def render_views(
         cams = view_cameras(m, views, size=size, projection=projection, fov=fov, up=up)
     else:
         cams = [(f"view_{i:03}", c) for i, c in enumerate(views)]
-    scene = Scene(m, method)
+    scene = Scene(m, method, len(cams), cams[0][1].width, cams[0][1].height) if cams else Scene(m, method)
     stack = np.stack([_render(scene, c, depth, False, threads).depth for _, c in cams])
     return (stack, cams) if return_cameras else stack
 

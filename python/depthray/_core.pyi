@@ -64,7 +64,7 @@ class Camera:
     def world_from_camera(self) -> Matrix4: ...
 
 class Scene:
-    def __init__(self, mesh: Mesh, method: str = "enhanced") -> None: ...
+    def __init__(self, mesh: Mesh, method: str = "auto", views: int = 1, width: int = 256, height: int = 256) -> None: ...
     @property
     def method(self) -> str: ...
     @property
@@ -81,7 +81,7 @@ def view_cameras(
 ) -> List[Tuple[str, Camera]]: ...
 def render_to_dir(
     mesh: Mesh, out_dir: Union[str, PathLike[str]], *, views: str = "front", width: int = 256,
-    height: int = 256, method: str = "enhanced", depth: str = "z", projection: str = "perspective",
+    height: int = 256, method: str = "auto", depth: str = "z", projection: str = "perspective",
     fov_y_degrees: float = 40.0, up: str = "y", formats: str = "npy",
     png_scale: Optional[float] = None, triangle_ids: bool = False, stack: bool = False,
     threads: int = 0, stats: bool = False,

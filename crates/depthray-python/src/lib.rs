@@ -334,12 +334,28 @@ fn stats_dict<'py>(py: Python<'py>, s: &depthray::Stats) -> PyResult<Bound<'py, 
 
 #[pymethods]
 impl Scene {
+    /// `method` prepared for `mesh`; `auto` is resolved for `views` views of `width` x `height`.
     #[new]
-    #[pyo3(signature = (mesh, method="enhanced"))]
-    fn new(py: Python<'_>, mesh: &Mesh, method: &str) -> PyResult<Self> {
+    #[pyo3(signature = (mesh, method="auto", views=1, width=256, height=256))]
+    fn new(
+        py: Python<'_>,
+        mesh: &Mesh,
+        method: &str,
+        views: usize,
+        width: u32,
+        height: u32,
+    ) -> PyResult<Self> {
         let m = Method::parse(method).map_err(err)?;
+        let plan = depthray::methods::auto::Plan {
+            views,
+            width,
+            height,
+        };
         let mesh = mesh.0.clone();
-        Ok(Scene(py.detach(|| CoreScene::new(mesh, m)).map_err(err)?))
+        Ok(Scene(
+            py.detach(|| CoreScene::with_plan(mesh, m, &plan))
+                .map_err(err)?,
+        ))
     }
 
     #[getter]
@@ -383,7 +399,7 @@ impl Scene {
 /// Renders every view of a preset for `mesh` and writes the files and `cameras.json` into
 /// `out_dir` (see `depthray::job`); returns a summary dict.
 #[pyfunction]
-#[pyo3(signature = (mesh, out_dir, *, views="front", width=256, height=256, method="enhanced",
+#[pyo3(signature = (mesh, out_dir, *, views="front", width=256, height=256, method="auto",
                     depth="z", projection="perspective", fov_y_degrees=40.0, up="y",
                     formats="npy", png_scale=None, triangle_ids=false, stack=false, threads=0,
                     stats=false))]
@@ -431,6 +447,7 @@ fn render_to_dir<'py>(
         .map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("views", s.records.len())?;
+    d.set_item("method", s.method.name())?;
     d.set_item(
         "names",
         s.records.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),

@@ -14,6 +14,7 @@ use crate::camera::Projection;
 use crate::error::{Error, Result};
 use crate::image::{DepthImage, DepthKind};
 use crate::mesh::Mesh;
+use crate::methods::auto::Plan;
 use crate::methods::{Method, RenderOptions, Scene};
 use crate::output::{
     write_cameras_json, write_depth_stack_npy, write_view, OutputFormat, ViewRecord,
@@ -55,7 +56,7 @@ impl Default for RenderJob {
             projection: Projection::Perspective,
             fov_y_degrees: 40.0,
             up: UpAxis::Y,
-            method: Method::Enhanced,
+            method: Method::Auto,
             depth: DepthKind::Z,
             formats: vec![OutputFormat::Npy],
             png_scale: None,
@@ -70,6 +71,8 @@ impl Default for RenderJob {
 #[derive(Clone, Debug)]
 pub struct JobSummary {
     pub records: Vec<ViewRecord>,
+    /// The concrete method used (`auto` resolved).
+    pub method: Method,
     /// Sum over the views.
     pub stats: Stats,
     /// Seconds to prepare the method for the mesh (once).
@@ -96,7 +99,12 @@ pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> R
         job.up,
     )?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
-    let scene = Scene::new(mesh, job.method)?;
+    let plan = Plan {
+        views: cameras.len(),
+        width: job.width,
+        height: job.height,
+    };
+    let scene = Scene::with_plan(mesh, job.method, &plan)?;
     let opts = RenderOptions {
         depth: job.depth,
         stats: job.stats,
@@ -135,6 +143,7 @@ pub fn render_mesh_to_dir(mesh: Arc<Mesh>, out_dir: &Path, job: &RenderJob) -> R
     write_s += t1.elapsed().as_secs_f64();
     Ok(JobSummary {
         records,
+        method: scene.method(),
         stats,
         build_s: scene.build_s,
         render_s,

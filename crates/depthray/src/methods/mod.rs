@@ -14,6 +14,7 @@
 //! identical bit for bit (depth and triangle id). How close each method is to `naive` is its
 //! [`Exactness`].
 
+pub mod auto;
 pub mod bvh;
 pub mod enhanced;
 pub mod enhanced_fast;
@@ -42,6 +43,8 @@ pub enum Method {
     ZbufferNaive,
     Raster,
     Bvh,
+    /// Chooses `bvh` or `raster` for the job (see [`auto`]); the default.
+    Auto,
 }
 
 /// How a method's image relates to `naive`'s.
@@ -59,13 +62,14 @@ pub enum Exactness {
 }
 
 impl Method {
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Naive,
         Method::Enhanced,
         Method::EnhancedFast,
         Method::ZbufferNaive,
         Method::Raster,
         Method::Bvh,
+        Method::Auto,
     ];
 
     pub fn name(self) -> &'static str {
@@ -76,6 +80,7 @@ impl Method {
             Method::ZbufferNaive => "zbuffer-naive",
             Method::Raster => "raster",
             Method::Bvh => "bvh",
+            Method::Auto => "auto",
         }
     }
 
@@ -102,6 +107,17 @@ impl Method {
             // Depth from the shared ray test of the winning triangle: bit-identical wherever
             // the same triangle wins (see `raster`'s module docs).
             Method::Raster => Exactness::Coverage { depth_rel_tol: 0.0 },
+            // `bvh` (bitwise) or `raster`: no weaker than raster.
+            Method::Auto => Exactness::Coverage { depth_rel_tol: 0.0 },
+        }
+    }
+
+    /// The concrete method a scene of `triangles` triangles uses for `plan`: `auto` resolved
+    /// (see [`auto`]), every other method itself.
+    pub fn resolve(self, triangles: usize, plan: &auto::Plan) -> Method {
+        match self {
+            Method::Auto => auto::choose(triangles, plan),
+            m => m,
         }
     }
 
@@ -157,9 +173,17 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Prepares `method` for `mesh`; `auto` is resolved for one 256x256 view
+    /// (see [`Scene::with_plan`]).
     pub fn new(mesh: Arc<Mesh>, method: Method) -> Result<Scene> {
+        Scene::with_plan(mesh, method, &auto::Plan::default())
+    }
+
+    /// Prepares `method` for `mesh`, resolving `auto` for how the scene will be used.
+    pub fn with_plan(mesh: Arc<Mesh>, method: Method, plan: &auto::Plan) -> Result<Scene> {
         let start = Instant::now();
-        let renderer: Box<dyn Renderer> = match method {
+        let renderer: Box<dyn Renderer> = match method.resolve(mesh.num_triangles(), plan) {
+            Method::Auto => unreachable!("resolve never returns auto"),
             Method::Naive => Box::new(naive::Naive::new(mesh.clone())),
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
             Method::EnhancedFast => Box::new(enhanced_fast::EnhancedFast::new(mesh.clone())),
@@ -178,6 +202,7 @@ impl Scene {
         &self.mesh
     }
 
+    /// The concrete method in use (`auto` resolved).
     pub fn method(&self) -> Method {
         self.renderer.method()
     }
