@@ -34,8 +34,15 @@
 //!
 //! Open (measured on a shared 2-core machine under load 4–7, so timings are inflated and
 //! noisy; see the `raster_stats` example): the per-triangle setup pass dominates on the Dragon
-//! (871k triangles), then the per-vertex transform, then the resolve. Next steps: cull 16
-//! triangles at a time with SIMD gathers, and compute ray directions per row in the resolve.
+//! (871k triangles), then the per-vertex transform, then the resolve. Done: the transform in
+//! lane arrays per SIMD level, with per-vertex pixel-centre cells; an early reject 16
+//! triangles at a time on those cells when triangles outnumber pixels (Dragon 256²: ~15-25%
+//! faster per view, 1 and 2 threads, same session); small triangles (<= 4 centres in one
+//! tile) rasterized straight into 16-byte fragments in the setup pass, their depth plane
+//! computed only when a centre is covered (Dragon 1024²: trace ~30% faster, setup slower,
+//! total about even, within the noise of the shared machine). Open: the setup pass at
+//! 1024² (three gathers per survivor: cell, xy, key — pack xy and key per vertex), and ray
+//! directions per row in the resolve.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an

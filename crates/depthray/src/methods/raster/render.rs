@@ -143,6 +143,9 @@ impl Prepared<'_> {
             for s in &bin.setups[bin.start[t] as usize..bin.start[t + 1] as usize] {
                 raster(&self.frame, s, &r, stride, sink);
             }
+            for f in &bin.frags[bin.frag_start[t] as usize..bin.frag_start[t + 1] as usize] {
+                sink.fragment(f.local as usize, f.key, f.index);
+            }
         }
     }
 
