@@ -325,14 +325,26 @@ fn auto_renders_exactly_what_the_method_it_chose_renders() {
     use depthray::methods::auto::Plan;
     let mesh = Arc::new(icosphere(4, 1.0));
     for (views, size) in [(1usize, 64u32), (50, 64), (1, 512)] {
-        let plan = Plan { views, width: size, height: size };
+        let plan = Plan {
+            views,
+            width: size,
+            height: size,
+        };
         let scene = Scene::with_plan(mesh.clone(), Method::Auto, &plan).unwrap();
         let chosen = scene.method();
         assert!(matches!(chosen, Method::Bvh | Method::Raster), "{chosen:?}");
         assert_eq!(chosen, Method::Auto.resolve(mesh.num_triangles(), &plan));
-        let cam = ViewPreset::Front.cameras(&mesh, size, size, Projection::Perspective, 40.0).unwrap().remove(0).camera;
+        let cam = ViewPreset::Front
+            .cameras(&mesh, size, size, Projection::Perspective, 40.0)
+            .unwrap()
+            .remove(0)
+            .camera;
         let opts = RenderOptions::default();
-        let direct = Scene::new(mesh.clone(), chosen).unwrap().render(&cam, &opts).unwrap().image;
+        let direct = Scene::new(mesh.clone(), chosen)
+            .unwrap()
+            .render(&cam, &opts)
+            .unwrap()
+            .image;
         assert_eq!(scene.render(&cam, &opts).unwrap().image, direct);
     }
 }
