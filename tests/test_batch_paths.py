@@ -95,3 +95,26 @@ def test_two_inputs_for_one_output_directory(tmp_path):
     assert [(r["output"], r["status"]) for r in recs] == [("cow", "ok"), (None, "error")]
     assert str(cow) in recs[1]["error"] and "already used" in recs[1]["error"]
     assert recs[0]["input"] == str(cow)
+
+
+def test_outputs_never_replace_a_directory_holding_inputs(tmp_path):
+    # data/x.off renders to OUT/x/; with OUT = data, data/x/ already holds the input y.off.
+    cow = _cow(tmp_path)
+    data = tmp_path / "data"
+    (data / "x").mkdir(parents=True)
+    shutil.copy(cow, data / "x.obj")
+    shutil.copy(cow, data / "x" / "y.obj")
+    before = (data / "x" / "y.obj").read_bytes()
+    r = run_batch(data, "-o", data, *FAST, "--quiet")
+    assert r.returncode == 1, r.stderr
+    assert (data / "x" / "y.obj").read_bytes() == before, "an input was lost"
+    assert (data / "x" / "y" / "cameras.json").exists()
+    errors = [rec for rec in records(data) if rec["status"] == "error"]
+    assert [e["output"] for e in errors] == ["x"]
+    assert "not a depthray output directory" in errors[0]["error"]
+    # Re-rendering over an earlier output of ours is fine.
+    r = run_batch(data / "x", "-o", tmp_path / "out", *FAST, "--quiet")
+    assert r.returncode == 0, r.stderr
+    shutil.copy(cow, data / "x" / "y.obj")  # same bytes: resume would skip, force a re-render
+    r = run_batch(data / "x", "-o", tmp_path / "out", *FAST, "--quiet", "--size", "24")
+    assert r.returncode == 0, r.stderr

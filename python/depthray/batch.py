@@ -287,10 +287,33 @@ def _fsync_dir(path: str) -> None:
         os.close(fd)
 
 
+_OUTPUT_SUFFIXES = (".npy", ".png", ".exr", ".json")
+
+
+def _replaceable(final: str) -> None:
+    """An existing ``final`` may only be replaced if it is an earlier output of ours: plain
+    files a render writes (``cameras.json`` among them) and nothing else — never a directory
+    that holds inputs or anything else, which would be lost with it."""
+    try:
+        entries = list(os.scandir(final))
+    except FileNotFoundError:
+        return
+    if not entries:
+        return
+    names = {e.name for e in entries}
+    foreign = [e.name for e in entries
+               if not (e.is_file(follow_symlinks=False) and e.name.endswith(_OUTPUT_SUFFIXES))]
+    if foreign or "cameras.json" not in names:
+        shown = ", ".join(sorted(foreign)[:3]) or "no cameras.json"
+        raise UnsafeOutput(f"{final} exists and is not a depthray output directory ({shown}); "
+                           "refusing to replace it")
+
+
 def _place(staging: str, final: str) -> None:
-    """Renames the complete ``staging`` directory to ``final``, replacing an older ``final``.
-    Between moving the old one aside and moving the new one in, ``final`` is briefly absent
-    (never partial)."""
+    """Renames the complete ``staging`` directory to ``final``, replacing an older ``final``
+    (only an earlier output: see :func:`_replaceable`). Between moving the old one aside and
+    moving the new one in, ``final`` is briefly absent (never partial)."""
+    _replaceable(final)
     for attempt in range(8):
         try:
             os.rename(staging, final)  # also replaces an empty directory
