@@ -51,7 +51,7 @@ JOBS = [
     ("4 x 1024² ortho", "fibonacci:4", 1024, "orthographic"),
 ]
 # depthray methods benchmarked when present, with a cap on rays x triangles for the slow ones.
-OURS = [("bvh", None), ("raster", None), ("enhanced-fast", None), ("enhanced", 3e10)]
+OURS = [("auto", None), ("bvh", None), ("raster", None), ("enhanced-fast", 1e11), ("enhanced", 1e10)]
 
 
 # ---- rays -------------------------------------------------------------------------------
