@@ -82,17 +82,18 @@ def camera_rays(cam) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @dataclass
 class Runner:
-    """Prepares a mesh once (``build``) and renders views: ``render(view) -> (z, ids)``."""
+    """Prepares a mesh once (``build(V, F, mesh, views, size)``: depthray's ``auto`` chooses for
+    the job's views and size) and renders views: ``render(view) -> (z, ids)``."""
     name: str
     kind: str  # "depthray" or "peer"
-    build: Callable[[np.ndarray, np.ndarray, object], object]
+    build: Callable[..., object]
     render: Callable[[object, dict], Tuple[np.ndarray, np.ndarray]]
     note: str = ""
 
 
 def _ours(method: str, threads: int) -> Runner:
-    def build(V, F, mesh):
-        return Scene(mesh, method)
+    def build(V, F, mesh, views=1, size=256):
+        return Scene(mesh, method, views, size, size)
 
     def render(scene, view):
         d, ids, _ = scene.render(view["camera"], threads=threads)
@@ -105,12 +106,20 @@ def _peer_z(t: np.ndarray, hit: np.ndarray, view: dict) -> np.ndarray:
     return z.reshape(view["shape"])
 
 
-def _peers(threads: int) -> Tuple[List[Runner], List[str]]:
+def _peers(threads: int, only: Optional[str] = None) -> Tuple[List[Runner], List[str]]:
+    """The installed peers (only the one named ``only``, if given: importing the others would
+    count their libraries in a memory probe)."""
     runners, missing = [], []
+
+    def wanted(name: str) -> bool:
+        return only is None or only == name
+
     try:
+        if not wanted("Open3D"):
+            raise ImportError("not asked for")
         import open3d as o3d
 
-        def b(V, F, mesh):
+        def b(V, F, mesh, views=1, size=256):
             s = o3d.t.geometry.RaycastingScene(nthreads=threads) if _accepts_nthreads(o3d) else o3d.t.geometry.RaycastingScene()
             s.add_triangles(o3d.core.Tensor(V), o3d.core.Tensor(F.astype(np.uint32)))
             s.cast_rays(o3d.core.Tensor(np.array([[0, 0, 0, 0, 0, 1]], np.float32)), nthreads=threads)
@@ -126,10 +135,12 @@ def _peers(threads: int) -> Tuple[List[Runner], List[str]]:
     except Exception as e:  # noqa: BLE001 - any import failure means "not installed here"
         missing.append(f"Open3D ({type(e).__name__}: {e})")
     try:
+        if not wanted("embreex"):
+            raise ImportError("not asked for")
         from embreex import rtcore_scene as rtcs
         from embreex.mesh_construction import TriangleMesh
 
-        def b(V, F, mesh):
+        def b(V, F, mesh, views=1, size=256):
             s = rtcs.EmbreeScene()
             TriangleMesh(s, V[F])
             s.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), output=1)
@@ -143,12 +154,14 @@ def _peers(threads: int) -> Tuple[List[Runner], List[str]]:
     except Exception as e:  # noqa: BLE001
         missing.append(f"embreex ({type(e).__name__}: {e})")
     try:
+        if not wanted("Mitsuba 3"):
+            raise ImportError("not asked for")
         import drjit as dr
         import mitsuba as mi
         mi.set_variant("llvm_ad_rgb")
         dr.set_thread_count(threads)
 
-        def b(V, F, mesh):
+        def b(V, F, mesh, views=1, size=256):
             m = mi.Mesh("mesh", len(V), len(F))
             p = mi.traverse(m)
             p["vertex_positions"] = mi.Float(V.ravel())
@@ -166,9 +179,11 @@ def _peers(threads: int) -> Tuple[List[Runner], List[str]]:
     except Exception as e:  # noqa: BLE001
         missing.append(f"Mitsuba 3 ({type(e).__name__}: {e})")
     try:
+        if not wanted("trimesh"):
+            raise ImportError("not asked for")
         import trimesh
 
-        def b(V, F, mesh):
+        def b(V, F, mesh, views=1, size=256):
             tm = trimesh.Trimesh(V, F, process=False)
             tm.ray.intersects_first(np.zeros((1, 3)), np.array([[0, 0, 1.0]]))
             return tm
@@ -243,7 +258,7 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     for rnd in range(repeat + 1):  # round 0 is the warm-up
         for r in runners:
             t0 = time.perf_counter()
-            state = r.build(V, F, mesh)
+            state = r.build(V, F, mesh, n, size)
             build = time.perf_counter() - t0
             outs, t_views = [], 0.0
             for v in views:
@@ -299,12 +314,14 @@ def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
     """In this (fresh) process: load, build, render one 1024² view; report peak memory."""
     mesh = load_mesh(mesh_path)
     V, F = mesh.vertices, mesh.faces.astype(np.int32)
-    base = _rss_mb()
-    runners = [_ours(m, threads) for m, _ in OURS if m in depthray.METHODS] + _peers(threads)[0]
+    # The runner's libraries are imported before the baseline: what is measured is what it
+    # allocates for this mesh (its scene and one render), plus the rays it is given.
+    runners = [_ours(m, threads) for m, _ in OURS if m == runner_name] + _peers(threads, runner_name)[0]
     r = next(x for x in runners if x.name == runner_name)
+    base = _rss_mb()
     view = _views(mesh, "front", 1024, "perspective", {runner_name: True})[0]
     after_rays = _rss_mb()
-    state = r.build(V, F, mesh)
+    state = r.build(V, F, mesh, 1, 1024)
     r.render(state, view)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"runner": runner_name, "baseline_mb": base, "rays_mb": after_rays - base,
@@ -319,6 +336,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--threads", default=f"1,{os.cpu_count()}")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-memory", action="store_true")
+    ap.add_argument("--memory-only", action="store_true", help="only the peak-memory probes")
     ap.add_argument("--memory-probe", nargs=3, metavar=("RUNNER", "MESH", "THREADS"), help=argparse.SUPPRESS)
     ap.add_argument("-o", "--output", default="out/bench")
     a = ap.parse_args(argv)
@@ -342,7 +360,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         mesh = load_mesh(path)
         V, F = mesh.vertices, mesh.faces.astype(np.int32)
         log(f"{model}: {mesh.num_triangles:,} triangles")
-        for threads in threads_list:
+        for threads in [] if a.memory_only else threads_list:
             peers, missing = _peers(threads)
             for job in jobs:
                 size = job[2]

@@ -2,11 +2,18 @@
 //! the image size and the number of views, with a cost model measured on this project's
 //! benchmark machine (2-core AMD EPYC, both threads; `depthray bench`).
 //!
-//! Model (seconds): `bvh` = build + views × per-view trace, `raster` = views × per-view raster;
+//! Model (seconds, both threads), fitted to `depthray bench` on the Bunny and the Dragon at
+//! 256² and 1024² (BENCHMARKS.md):
 //!
-//! - build ≈ [`BVH_BUILD_PER_TRIANGLE`] × T;
-//! - trace ≈ P × ([`BVH_PER_RAY`] + [`BVH_PER_RAY_LEVEL`] × log2 T);
-//! - raster ≈ [`RASTER_PER_TRIANGLE`] × T + [`RASTER_PER_PIXEL`] × P.
+//! - `bvh` = [`BVH_BUILD_PER_TRIANGLE`] × T + views × ([`BVH_PER_TRIANGLE_VIEW`] × T +
+//!   [`BVH_PER_RAY`] × P) — the per-view term in T is real: at low resolutions the rays of a
+//!   packet diverge and visit many small nodes;
+//! - `raster` = views × ([`RASTER_PER_TRIANGLE`] × T + [`RASTER_PER_PIXEL`] × P).
+//!
+//! With these, one or a few views rasterise, and the BVH pays off only for many views of a mesh
+//! with several triangles per pixel (e.g. more than ~110 views of the Dragon at 128²). On one
+//! thread the BVH's per-view cost is relatively lower (Dragon 256²: 20 ms against 27 ms); the
+//! model is for all cores, the default.
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
@@ -17,16 +24,16 @@
 
 use super::Method;
 
-/// Seconds per triangle of a BVH build (Dragon: 0.24 s / 871k).
-pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.28e-6;
-/// Seconds per ray of BVH tracing, constant part.
-pub const BVH_PER_RAY: f64 = 10e-9;
-/// Seconds per ray per tree level (log2 T) of BVH tracing.
-pub const BVH_PER_RAY_LEVEL: f64 = 3.5e-9;
+/// Seconds per triangle of a BVH build (Dragon: 0.18–0.20 s / 871k).
+pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.22e-6;
+/// Seconds per triangle per view of BVH tracing (the intercept of time against pixels).
+pub const BVH_PER_TRIANGLE_VIEW: f64 = 9e-9;
+/// Seconds per ray of BVH tracing.
+pub const BVH_PER_RAY: f64 = 28e-9;
 /// Seconds per triangle of rasterising one view (transform, setup, binning).
-pub const RASTER_PER_TRIANGLE: f64 = 35e-9;
+pub const RASTER_PER_TRIANGLE: f64 = 11e-9;
 /// Seconds per pixel of rasterising one view (coverage, depth test, final ray test).
-pub const RASTER_PER_PIXEL: f64 = 27e-9;
+pub const RASTER_PER_PIXEL: f64 = 22e-9;
 /// Relative margin within which `bvh` is preferred over `raster`.
 pub const PREFER_BVH_WITHIN: f64 = 0.1;
 
@@ -53,8 +60,7 @@ pub fn estimates(triangles: usize, plan: &Plan) -> (f64, f64) {
     let t = triangles.max(1) as f64;
     let p = plan.width as f64 * plan.height as f64;
     let v = plan.views.max(1) as f64;
-    let bvh =
-        BVH_BUILD_PER_TRIANGLE * t + v * p * (BVH_PER_RAY + BVH_PER_RAY_LEVEL * t.log2().max(1.0));
+    let bvh = BVH_BUILD_PER_TRIANGLE * t + v * (BVH_PER_TRIANGLE_VIEW * t + BVH_PER_RAY * p);
     let raster = v * (RASTER_PER_TRIANGLE * t + RASTER_PER_PIXEL * p);
     (bvh, raster)
 }
@@ -73,39 +79,25 @@ pub fn choose(triangles: usize, plan: &Plan) -> Method {
 mod tests {
     use super::*;
 
+    fn plan(views: usize, side: u32) -> Plan {
+        Plan {
+            views,
+            width: side,
+            height: side,
+        }
+    }
+
     #[test]
-    fn many_views_amortise_the_build_one_view_of_a_big_mesh_rasterises() {
+    fn few_views_rasterise_many_views_of_a_dense_mesh_amortise_the_bvh() {
         let dragon = 871_414;
-        assert_eq!(
-            choose(
-                dragon,
-                &Plan {
-                    views: 20,
-                    width: 256,
-                    height: 256
-                }
-            ),
-            Method::Bvh
+        assert_eq!(choose(dragon, &plan(1, 256)), Method::Raster);
+        assert_eq!(choose(dragon, &plan(20, 256)), Method::Raster);
+        assert_eq!(choose(dragon, &plan(500, 128)), Method::Bvh);
+        let (b, r) = estimates(dragon, &plan(20, 256));
+        // Within a factor two of what `depthray bench` measured (0.35 s and 0.24 s).
+        assert!(
+            (0.17..0.7).contains(&b) && (0.12..0.48).contains(&r),
+            "{b} {r}"
         );
-        assert_eq!(
-            choose(
-                dragon,
-                &Plan {
-                    views: 1,
-                    width: 256,
-                    height: 256
-                }
-            ),
-            Method::Raster
-        );
-        let (b, r) = estimates(
-            dragon,
-            &Plan {
-                views: 20,
-                width: 256,
-                height: 256,
-            },
-        );
-        assert!(b > 0.0 && r > 0.0 && b.is_finite() && r.is_finite());
     }
 }
