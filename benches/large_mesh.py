@@ -5,7 +5,7 @@ fresh process, in the same run.
     python benches/large_mesh.py [--triangles 10000000] [--size 1024] [-o out/large.json]
 
 The mesh is a closed-form wavy height field (deterministic, no file): an n x n grid of vertices
-with 2 (n-1)^2 triangles. Peak memory is the process's peak resident set (ru_maxrss) minus its
+with 2 (n-1)^2 triangles. Peak memory is the process's peak resident set (VmHWM) minus its
 resident set right after the mesh arrays exist, so the numbers compare what each renderer adds.
 """
 
@@ -30,6 +30,15 @@ def grid_mesh(triangles: int):
     i = np.arange(n * n, dtype=np.uint32).reshape(n, n)[:-1, :-1].ravel()
     f = np.concatenate([np.stack([i, i + 1, i + n + 1], 1), np.stack([i, i + n + 1, i + n], 1)])
     return v, f
+
+
+def peak_mb() -> float:
+    """VmHWM: the peak of this process image (ru_maxrss would carry the parent's peak across
+    fork/exec on Linux)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def rss_mb() -> float:
@@ -74,7 +83,7 @@ def probe(runner: str, triangles: int, spec: dict) -> dict:
         ans = s.cast_rays(rays)
         render = time.perf_counter() - t1
         hits = int(np.isfinite(ans["t_hit"].numpy()).sum())
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = peak_mb()
     return {"runner": runner, "triangles": int(len(f)), "size": spec["width"], "build_s": build,
             "render_s": render, "hits": hits, "baseline_mb": base, "peak_mb": peak,
             "increment_mb": peak - base}

@@ -16,8 +16,8 @@ Method, per mesh and thread count:
   mismatches, largest relative depth difference where both hit) and, on a sample of rows,
   with depthray's ``naive`` oracle;
 - peak memory is measured in a fresh process per runner and mesh: the largest resident set
-  while it loads the mesh, builds and renders one 1024² view, minus the resident set right
-  after loading the mesh (``ru_maxrss``/``/proc``);
+  (``VmHWM``) while it builds and renders one 1024² view, minus the resident set after the
+  mesh is loaded and the runner's library imported;
 - ratios are depthray's time over the fastest peer's, for the same job, in the same run.
 
 Benchmarks never fail on a number: they report.
@@ -300,6 +300,15 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     return results
 
 
+def _peak_mb() -> float:
+    """Peak resident set of this process image (VmHWM). Not ``ru_maxrss``: Linux carries that
+    across ``fork``/``exec`` from the parent, so a probe would report the driver's peak."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def _rss_mb() -> float:
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -323,7 +332,7 @@ def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
     after_rays = _rss_mb()
     state = r.build(V, F, mesh, 1, 1024)
     r.render(state, view)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = _peak_mb()
     return {"runner": runner_name, "baseline_mb": base, "rays_mb": after_rays - base,
             "peak_mb": peak, "increment_mb": peak - base}
 
