@@ -41,6 +41,15 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def reset_peak() -> None:
+    """Resets VmHWM to the current resident set (Linux >= 4.0: ``clear_refs`` value 5), so the
+    peak measured afterwards is the runner's, not the mesh loader's."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
 def rss_mb() -> float:
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -63,6 +72,7 @@ def probe(runner: str, triangles: int, spec: dict) -> dict:
 
         from depthray.bench import camera_rays
     import depthray
+    reset_peak()
     base = rss_mb()
     t0 = time.perf_counter()
     if runner in ("bvh", "raster"):

@@ -309,6 +309,15 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def reset_peak() -> None:
+    """Resets VmHWM to the current resident set (Linux >= 4.0: ``clear_refs`` value 5), so the
+    peak measured afterwards is the runner's, not the mesh loader's."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
 def _rss_mb() -> float:
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -327,6 +336,7 @@ def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
     # allocates for this mesh (its scene and one render), plus the rays it is given.
     runners = [_ours(m, threads) for m, _ in OURS if m == runner_name] + _peers(threads, runner_name)[0]
     r = next(x for x in runners if x.name == runner_name)
+    reset_peak()
     base = _rss_mb()
     view = _views(mesh, "front", 1024, "perspective", {runner_name: True})[0]
     after_rays = _rss_mb()
