@@ -16,8 +16,8 @@ Method, per mesh and thread count:
   mismatches, largest relative depth difference where both hit) and, on a sample of rows,
   with depthray's ``naive`` oracle;
 - peak memory is measured in a fresh process per runner and mesh: the largest resident set
-  (``VmHWM``) while it builds and renders one 1024² view, minus the resident set after the
-  mesh is loaded and the runner's library imported;
+  (``VmHWM``) while it builds and renders one 1024² view, minus the resident set once the
+  mesh is loaded, the runner's library imported and the rays made;
 - ratios are depthray's time over the fastest peer's, for the same job, in the same run.
 
 Benchmarks never fail on a number: they report.
@@ -336,10 +336,9 @@ def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
     # allocates for this mesh (its scene and one render), plus the rays it is given.
     runners = [_ours(m, threads) for m, _ in OURS if m == runner_name] + _peers(threads, runner_name)[0]
     r = next(x for x in runners if x.name == runner_name)
-    reset_peak()
-    base = _rss_mb()
     view = _views(mesh, "front", 1024, "perspective", {runner_name: True})[0]
-    after_rays = _rss_mb()
+    reset_peak()  # the rays' temporaries are not the runner's
+    base = after_rays = _rss_mb()
     state = r.build(V, F, mesh, 1, 1024)
     r.render(state, view)
     peak = _peak_mb()
