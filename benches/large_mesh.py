@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from depthray.bench import _peak_mb as peak_mb, _rss_mb as rss_mb, reset_peak
+
 
 def grid_mesh(triangles: int):
     n = int(np.ceil(np.sqrt(triangles / 2))) + 1
@@ -30,31 +32,6 @@ def grid_mesh(triangles: int):
     i = np.arange(n * n, dtype=np.uint32).reshape(n, n)[:-1, :-1].ravel()
     f = np.concatenate([np.stack([i, i + 1, i + n + 1], 1), np.stack([i, i + n + 1, i + n], 1)])
     return v, f
-
-
-def peak_mb() -> float:
-    """VmHWM: the peak of this process image (ru_maxrss would carry the parent's peak across
-    fork/exec on Linux)."""
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
-def reset_peak() -> None:
-    """Resets VmHWM to the current resident set (Linux >= 4.0: ``clear_refs`` value 5), so the
-    peak measured afterwards is the runner's, not the mesh loader's."""
-    try:
-        Path("/proc/self/clear_refs").write_text("5")
-    except OSError:
-        pass
-
-
-def rss_mb() -> float:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return 0.0
 
 
 def camera_of(spec: dict):

@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use depthray::geom::DVec3;
+use depthray::methods::Exactness;
 use depthray::test_util::{cuboid, icosphere, perturbed_icosphere, square, stairs, unit_cube};
 use depthray::views::ViewPreset;
 use depthray::{
@@ -68,7 +69,10 @@ fn square_at_known_distance_perspective_and_orthographic() {
     let persp = Camera::perspective_fov(64, 48, 60.0, pose).unwrap();
     let ortho = Camera::orthographic(64, 48, -2.0, 2.0, -1.5, 1.5, pose).unwrap();
     for cam in [persp, ortho] {
-        for m in Method::ALL.into_iter().filter(|m| m.is_exact()) {
+        for m in Method::ALL
+            .into_iter()
+            .filter(|m| m.exactness() != Exactness::Holes)
+        {
             let z = render(&mesh, m, &cam, DepthKind::Z);
             let d = render(&mesh, m, &cam, DepthKind::Distance);
             let mut hits = 0;
@@ -115,7 +119,10 @@ fn unit_cube_along_axis() {
     // Looking down -z from z = 3: the front face z = 0.5 is 2.5 away.
     let cam =
         Camera::perspective_fov(32, 32, 40.0, look([0.0, 0.0, 3.0], [0.0, 0.0, 0.0])).unwrap();
-    for m in Method::ALL.into_iter().filter(|m| m.is_exact()) {
+    for m in Method::ALL
+        .into_iter()
+        .filter(|m| m.exactness() != Exactness::Holes)
+    {
         let img = render(&mesh, m, &cam, DepthKind::Z);
         let centre = img.depth[(16 * 32 + 16) as usize];
         assert!((centre - 2.5).abs() < 1e-6, "{}: {centre}", m.name());
@@ -197,7 +204,10 @@ fn camera_inside_mesh_agrees_and_nothing_escapes() {
         let eye = DVec3::new(0.01 * k as f64, -0.02, 0.015);
         let pose = Pose::look_at(eye, eye - view.eye_dir, view.up).unwrap();
         let cam = Camera::perspective_fov(40, 40, 100.0, pose).unwrap();
-        for m in Method::ALL.into_iter().filter(|m| m.is_exact()) {
+        for m in Method::ALL
+            .into_iter()
+            .filter(|m| m.exactness() != Exactness::Holes)
+        {
             let img = render(&mesh, m, &cam, DepthKind::Distance);
             assert_eq!(
                 img.hit_count(),

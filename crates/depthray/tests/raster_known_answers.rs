@@ -3,9 +3,8 @@
 
 use std::sync::Arc;
 
-use depthray::geom::DVec3;
 use depthray::methods::raster::coverage_counts;
-use depthray::test_util::{hash01, icosphere, square, unit_cube};
+use depthray::test_util::{hash01, icosphere, unit_cube};
 use depthray::views::ViewPreset;
 use depthray::{Camera, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene};
 
@@ -33,91 +32,9 @@ fn raster(mesh: &Arc<Mesh>, cam: &Camera, depth: DepthKind) -> depthray::DepthIm
         .image
 }
 
-#[test]
-fn square_at_known_distance_perspective_and_orthographic() {
-    let mesh = Arc::new(square(1.0, 4.0));
-    let persp = Camera::perspective_fov(64, 48, 60.0, identity()).unwrap();
-    let ortho = Camera::orthographic(64, 48, -2.0, 2.0, -1.5, 1.5, identity()).unwrap();
-    for cam in [persp, ortho] {
-        let z = raster(&mesh, &cam, DepthKind::Z);
-        let d = raster(&mesh, &cam, DepthKind::Distance);
-        let mut hits = 0;
-        for v in 0..cam.height {
-            for u in 0..cam.width {
-                let i = (v * cam.width + u) as usize;
-                let (xc, yc) = cam.pixel_to_camera_xy(u, v);
-                let (x, y) = match cam.projection {
-                    Projection::Perspective => (xc * 4.0, yc * 4.0),
-                    Projection::Orthographic => (xc, yc),
-                };
-                if x.abs() < 1.0 - 1e-6 && y.abs() < 1.0 - 1e-6 {
-                    hits += 1;
-                    assert!(
-                        (z.depth[i] - 4.0).abs() <= 4.0 * f32::EPSILON,
-                        "{}",
-                        z.depth[i]
-                    );
-                    let expect = match cam.projection {
-                        Projection::Perspective => 4.0 * (xc * xc + yc * yc + 1.0).sqrt(),
-                        Projection::Orthographic => 4.0,
-                    };
-                    assert!(((d.depth[i] as f64) - expect).abs() < 1e-5);
-                    assert!(z.triangle_id[i] == 0 || z.triangle_id[i] == 1);
-                } else if x.abs() > 1.0 + 1e-6 || y.abs() > 1.0 + 1e-6 {
-                    assert!(z.depth[i].is_infinite() && z.triangle_id[i] == -1);
-                }
-            }
-        }
-        assert!(hits > 100, "only {hits} hits");
-    }
-}
+// The square at a known distance and the unit cube along an axis are in
+// `methods_conformance.rs`, which runs them for every method that covers the surface.
 
-#[test]
-fn unit_cube_along_axis() {
-    let mesh = Arc::new(unit_cube());
-    let pose = Pose::look_at(
-        DVec3::new(0.0, 0.0, 3.0),
-        DVec3::default(),
-        DVec3::new(0.0, 1.0, 0.0),
-    )
-    .unwrap();
-    let cam = Camera::perspective_fov(32, 32, 40.0, pose).unwrap();
-    let img = raster(&mesh, &cam, DepthKind::Z);
-    assert!((img.depth[16 * 32 + 16] - 2.5).abs() < 1e-6);
-    let n = (0..32)
-        .filter(|u| img.depth[16 * 32 + u].is_finite())
-        .count();
-    let expect = 32.0 * (0.2 / 20f64.to_radians().tan());
-    assert!((n as f64 - expect).abs() <= 1.0, "{n} vs {expect}");
-    assert!(img
-        .depth
-        .iter()
-        .filter(|d| d.is_finite())
-        .all(|&d| (d - 2.5).abs() < 1e-5));
-    // Orthographic along +x: the face x = -0.5 at 2r - 0.5 from the image plane.
-    let ortho = Camera::fit(
-        mesh.bounding_sphere().unwrap(),
-        DVec3::new(1.0, 0.0, 0.0),
-        DVec3::new(0.0, 1.0, 0.0),
-        40,
-        40,
-        Projection::Orthographic,
-        40.0,
-    )
-    .unwrap();
-    let img = raster(&mesh, &ortho, DepthKind::Z);
-    let side = (0..40)
-        .filter(|&u| img.depth[20 * 40 + u].is_finite())
-        .count();
-    assert!((side as f64 - 40.0 / 3f64.sqrt()).abs() <= 1.0, "{side}");
-    let r = 3f64.sqrt() / 2.0;
-    for &d in img.depth.iter().filter(|d| d.is_finite()) {
-        assert!(((d as f64) - (2.0 * r - 0.5)).abs() < 1e-5, "{d}");
-    }
-}
-
-/// A `n x n` grid of quads with corners at `corner(i, j)`, each split along a pseudo-random
-/// diagonal, with vertices shared between neighbours.
 fn grid(n: usize, corner: impl Fn(usize, usize) -> [f32; 3]) -> Mesh {
     let mut p = Vec::new();
     for j in 0..=n {

@@ -218,21 +218,11 @@ impl EnhancedFast {
         c: &mut Counters,
     ) -> Hit {
         let col = &s.entries[s.start[u as usize] as usize..s.start[u as usize + 1] as usize];
-        let (px, py) = (u as f32 + 0.5, v as f32 + 0.5);
+        let py = v as f32 + 0.5;
         let end = col.partition_point(|e| e.min_y <= py);
         let lowest = py as f64 - s.max_height[u as usize];
         let begin = col[..end].partition_point(|e| (e.min_y as f64) < lowest);
-        if begin == end && s.always.is_empty() {
-            return Hit::NONE;
-        }
-        let ray = PreparedRay::new(&camera.ray(u, v));
-        let mut hit = Hit::NONE;
-        if STATS {
-            c.rays += 1;
-        }
-        self.scan::<STATS>(&ray, &col[begin..end], px, py, &mut hit, c);
-        self.scan::<STATS>(&ray, &s.always, px, py, &mut hit, c);
-        hit
+        self.trace::<STATS>(camera, u, v, &col[begin..end], &s.always, c)
     }
 
     fn pixel_width<const STATS: bool>(
@@ -243,20 +233,36 @@ impl EnhancedFast {
         v: u32,
         c: &mut Counters,
     ) -> Hit {
-        let (px, py) = (u as f32 + 0.5, v as f32 + 0.5);
+        let px = u as f32 + 0.5;
         let end = s.entries.partition_point(|e| e.min_x <= px);
         let lowest = px as f64 - s.max_width;
         let begin = s.entries[..end].partition_point(|e| (e.min_x as f64) < lowest);
-        if begin == end && s.always.is_empty() {
+        self.trace::<STATS>(camera, u, v, &s.entries[begin..end], &s.always, c)
+    }
+
+    /// Traces pixel (u, v)'s ray against the candidate range and the unbounded boxes (no ray
+    /// at all when both are empty).
+    #[inline(always)]
+    fn trace<const STATS: bool>(
+        &self,
+        camera: &Camera,
+        u: u32,
+        v: u32,
+        candidates: &[Entry],
+        always: &[Entry],
+        c: &mut Counters,
+    ) -> Hit {
+        if candidates.is_empty() && always.is_empty() {
             return Hit::NONE;
         }
+        let (px, py) = (u as f32 + 0.5, v as f32 + 0.5);
         let ray = PreparedRay::new(&camera.ray(u, v));
         let mut hit = Hit::NONE;
         if STATS {
             c.rays += 1;
         }
-        self.scan::<STATS>(&ray, &s.entries[begin..end], px, py, &mut hit, c);
-        self.scan::<STATS>(&ray, &s.always, px, py, &mut hit, c);
+        self.scan::<STATS>(&ray, candidates, px, py, &mut hit, c);
+        self.scan::<STATS>(&ray, always, px, py, &mut hit, c);
         hit
     }
 }
