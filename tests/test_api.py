@@ -106,9 +106,10 @@ def test_view_presets_and_bad_names():
         depthray.Camera.look_at_pose([0, 5, 0], [0, 0, 0], [0, 1, 0])
 
 
-def test_threads_share_a_scene_without_deadlock():
+@pytest.mark.parametrize("method", ["enhanced", "bvh", "raster"])
+def test_threads_share_a_scene_without_deadlock(method):
     mesh = depthray.load_mesh(depthray.example_mesh_path())
-    scene = depthray.Scene(mesh, "enhanced")
+    scene = depthray.Scene(mesh, method)
     cams = [c for _, c in depthray.view_cameras(mesh, "fibonacci:6", size=40)]
     expect = [scene.render(c)[0] for c in cams]
     results = [None] * len(cams)
