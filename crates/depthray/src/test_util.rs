@@ -185,3 +185,40 @@ pub fn shared_mesh_files() -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// `naive` tests per view above which the agreement suites sample its rows.
+pub const NAIVE_BUDGET: f64 = 3e8;
+
+/// The row stride that keeps `naive` near `budget` ray–triangle tests for one
+/// `width x height` view of `triangles` triangles (at most every `height / 4`-th row).
+pub fn naive_row_stride(triangles: usize, width: u32, height: u32, budget: f64) -> u32 {
+    let tests = triangles as f64 * width as f64 * height as f64;
+    ((tests / budget).ceil() as u32).clamp(1, (height / 4).max(1))
+}
+
+/// The views every method is compared with `naive` on, with `naive`'s row stride for each:
+/// `front` (perspective; 4x the test budget) and the three `fibonacci:3` views, perspective,
+/// orthographic, perspective.
+pub fn agreement_views(mesh: &Mesh, size: u32) -> crate::Result<Vec<(crate::views::View, u32)>> {
+    use crate::camera::Projection;
+    use crate::views::ViewPreset;
+    let t = mesh.num_triangles();
+    let mut views = vec![(
+        ViewPreset::Front
+            .cameras(mesh, size, size, Projection::Perspective, 40.0)?
+            .remove(0),
+        naive_row_stride(t, size, size, NAIVE_BUDGET * 4.0),
+    )];
+    let projections = [
+        Projection::Perspective,
+        Projection::Orthographic,
+        Projection::Perspective,
+    ];
+    for (k, projection) in projections.into_iter().enumerate() {
+        let view = ViewPreset::Fibonacci(3)
+            .cameras(mesh, size, size, projection, 40.0)?
+            .remove(k);
+        views.push((view, naive_row_stride(t, size, size, NAIVE_BUDGET)));
+    }
+    Ok(views)
+}

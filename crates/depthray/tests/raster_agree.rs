@@ -13,7 +13,8 @@ use std::sync::Arc;
 use depthray::geom::DVec3;
 use depthray::methods::Exactness;
 use depthray::test_util::{
-    cuboid, icosphere, perturbed_icosphere, shared_mesh_files, shared_meshes_dir, square, stairs,
+    agreement_views, cuboid, icosphere, perturbed_icosphere, shared_mesh_files, shared_meshes_dir,
+    square, stairs,
 };
 use depthray::views::ViewPreset;
 use depthray::{
@@ -324,12 +325,6 @@ fn triangles_through_the_camera_plane_give_no_garbage() {
 }
 
 const SIZE: u32 = 256;
-/// Naive tests per view before rows are sampled (as in `shared_meshes_agree.rs`).
-const NAIVE_BUDGET: f64 = 3e8;
-
-fn stride_for(triangles: usize, budget: f64) -> u32 {
-    ((triangles as f64 * (SIZE * SIZE) as f64 / budget).ceil() as u32).clamp(1, SIZE / 4)
-}
 
 #[test]
 fn every_shared_mesh_agrees_with_naive_up_to_ties() {
@@ -347,26 +342,7 @@ fn every_shared_mesh_agrees_with_naive_up_to_ties() {
             continue;
         }
         let mesh = Arc::new(depthray::io::load(&path).unwrap().mesh);
-        let tris = mesh.num_triangles();
-        let mut views = vec![(
-            ViewPreset::Front
-                .cameras(&mesh, SIZE, SIZE, Projection::Perspective, 40.0)
-                .unwrap()
-                .remove(0),
-            stride_for(tris, NAIVE_BUDGET * 4.0),
-        )];
-        let fib = ViewPreset::Fibonacci(3);
-        for (k, projection) in [
-            Projection::Perspective,
-            Projection::Orthographic,
-            Projection::Perspective,
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let view = fib.cameras(&mesh, SIZE, SIZE, projection, 40.0).unwrap()[k].clone();
-            views.push((view, stride_for(tris, NAIVE_BUDGET)));
-        }
+        let views = agreement_views(&mesh, SIZE).unwrap();
         let mut per_mesh = Tally::default();
         for (view, stride) in views {
             let what = format!("{name} {} {}", view.name, view.camera.projection.name());

@@ -7,17 +7,11 @@
 
 use std::sync::Arc;
 
-use depthray::test_util::{shared_mesh_files, shared_meshes_dir};
+use depthray::test_util::{agreement_views, shared_mesh_files, shared_meshes_dir};
 use depthray::views::ViewPreset;
 use depthray::{Camera, DepthKind, Method, Projection, RenderOptions, Scene};
 
 const SIZE: u32 = 256;
-/// Naive tests per view before rows are sampled.
-const NAIVE_BUDGET: f64 = 3e8;
-
-fn stride_for(triangles: usize, budget: f64) -> u32 {
-    ((triangles as f64 * (SIZE * SIZE) as f64 / budget).ceil() as u32).clamp(1, SIZE / 4)
-}
 
 fn compare(name: &str, mesh: &Arc<depthray::Mesh>, cam: &Camera, stride: u32, what: &str) {
     let naive = Scene::new(mesh.clone(), Method::Naive).unwrap();
@@ -77,35 +71,9 @@ fn every_exact_method_matches_naive_on_every_shared_mesh() {
     for path in files {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         let mesh = Arc::new(depthray::io::load(&path).unwrap().mesh);
-        let t = mesh.num_triangles();
-        let front = ViewPreset::Front
-            .cameras(&mesh, SIZE, SIZE, Projection::Perspective, 40.0)
-            .unwrap();
-        compare(
-            &name,
-            &mesh,
-            &front[0].camera,
-            stride_for(t, NAIVE_BUDGET * 4.0),
-            "front",
-        );
-        let fib = ViewPreset::Fibonacci(3);
-        for (k, projection) in [
-            Projection::Perspective,
-            Projection::Orthographic,
-            Projection::Perspective,
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let view = &fib.cameras(&mesh, SIZE, SIZE, projection, 40.0).unwrap()[k];
-            let what = format!("{} {}", view.name, projection.name());
-            compare(
-                &name,
-                &mesh,
-                &view.camera,
-                stride_for(t, NAIVE_BUDGET),
-                &what,
-            );
+        for (view, stride) in agreement_views(&mesh, SIZE).unwrap() {
+            let what = format!("{} {}", view.name, view.camera.projection.name());
+            compare(&name, &mesh, &view.camera, stride, &what);
         }
     }
 }
