@@ -222,3 +222,20 @@ pub fn agreement_views(mesh: &Mesh, size: u32) -> crate::Result<Vec<(crate::view
     }
     Ok(views)
 }
+
+/// Six perspective cameras just off the origin, looking along the `fibonacci:6` directions: from
+/// inside a closed mesh around the origin every pixel must hit (pbrt-style watertightness).
+pub fn cameras_inside(width: u32, height: u32, fov_y_degrees: f64) -> Vec<crate::Camera> {
+    use crate::views::ViewPreset;
+    ViewPreset::Fibonacci(6)
+        .directions(Default::default())
+        .iter()
+        .enumerate()
+        .map(|(k, view)| {
+            let eye = DVec3::new(0.01 * k as f64, -0.02, 0.015);
+            let pose = crate::Pose::look_at(eye, eye - view.eye_dir, view.up).expect("valid pose");
+            crate::Camera::perspective_fov(width, height, fov_y_degrees, pose)
+                .expect("valid camera")
+        })
+        .collect()
+}

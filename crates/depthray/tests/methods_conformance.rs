@@ -5,7 +5,9 @@ use std::sync::Arc;
 
 use depthray::geom::DVec3;
 use depthray::methods::Exactness;
-use depthray::test_util::{cuboid, icosphere, perturbed_icosphere, square, stairs, unit_cube};
+use depthray::test_util::{
+    cameras_inside, cuboid, icosphere, perturbed_icosphere, square, stairs, unit_cube,
+};
 use depthray::views::ViewPreset;
 use depthray::{
     Camera, DepthImage, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene,
@@ -195,15 +197,7 @@ fn analytic_scenes_agree_with_naive() {
 fn camera_inside_mesh_agrees_and_nothing_escapes() {
     // pbrt-style watertightness: from inside a closed perturbed sphere every ray must hit.
     let mesh = Arc::new(perturbed_icosphere(3, 1.0, 0.05));
-    for (k, view) in ViewPreset::parse("fibonacci:6")
-        .unwrap()
-        .directions(Default::default())
-        .iter()
-        .enumerate()
-    {
-        let eye = DVec3::new(0.01 * k as f64, -0.02, 0.015);
-        let pose = Pose::look_at(eye, eye - view.eye_dir, view.up).unwrap();
-        let cam = Camera::perspective_fov(40, 40, 100.0, pose).unwrap();
+    for cam in cameras_inside(40, 40, 100.0) {
         for m in Method::ALL
             .into_iter()
             .filter(|m| m.exactness() != Exactness::Holes)

@@ -13,8 +13,8 @@ use std::sync::Arc;
 use depthray::geom::DVec3;
 use depthray::methods::Exactness;
 use depthray::test_util::{
-    agreement_views, cuboid, icosphere, perturbed_icosphere, shared_mesh_files, shared_meshes_dir,
-    square, stairs,
+    agreement_views, cameras_inside, cuboid, icosphere, perturbed_icosphere, shared_mesh_files,
+    shared_meshes_dir, square, stairs,
 };
 use depthray::views::ViewPreset;
 use depthray::{
@@ -241,16 +241,8 @@ fn camera_inside_closed_sphere_covers_every_pixel() {
     let perturbed = Arc::new(perturbed_icosphere(3, 1.0, 0.05));
     let mut total = Tally::default();
     for mesh in [mesh, perturbed] {
-        for (k, view) in ViewPreset::parse("fibonacci:6")
-            .unwrap()
-            .directions(Default::default())
-            .iter()
-            .enumerate()
-        {
-            let eye = DVec3::new(0.01 * k as f64, -0.02, 0.015);
-            let pose = Pose::look_at(eye, eye - view.eye_dir, view.up).unwrap();
-            // Wide field of view: many triangles straddle the camera plane and get clipped.
-            let cam = Camera::perspective_fov(48, 40, 120.0, pose).unwrap();
+        // Wide field of view: many triangles straddle the camera plane and get clipped.
+        for cam in cameras_inside(48, 40, 120.0) {
             let img = Scene::new(mesh.clone(), Method::Raster)
                 .unwrap()
                 .render(&cam, &RenderOptions::default())
