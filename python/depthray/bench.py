@@ -171,8 +171,12 @@ def _peers(threads: int, only: Optional[str] = None) -> Tuple[List[Runner], List
 
         def r(s, view):
             pi = s.ray_intersect_preliminary(view["mi_ray"])
+            # One kernel for both outputs: converting `t` and `prim_index` one after the other
+            # traces the rays twice (each conversion evaluates its own lazy kernel), which made
+            # an earlier harness measure Mitsuba at 2-3x its real cost.
+            dr.eval(pi.t, pi.prim_index)
             t = np.array(pi.t)
-            hit = np.array(pi.is_valid())
+            hit = np.isfinite(t)
             ids = np.where(hit, np.array(pi.prim_index).astype(np.int64), -1)
             return _peer_z(t, hit, view), ids.reshape(view["shape"])
         runners.append(Runner("Mitsuba 3", "peer", b, r, f"llvm_ad_rgb, {threads} threads"))
@@ -215,7 +219,11 @@ def _views(mesh, preset: str, size: int, projection: str, with_peers: Dict[str, 
             v["o3d_rays"] = o3d.core.Tensor(np.hstack([o, d]))
         if with_peers.get("Mitsuba 3"):
             import mitsuba as mi
-            v["mi_ray"] = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+            import drjit as dr
+            ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+            dr.eval(ray)  # the rays exist before timing starts, as for every other runner
+            dr.sync_thread()
+            v["mi_ray"] = ray
         views.append(v)
     return views
 

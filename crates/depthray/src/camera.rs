@@ -179,6 +179,115 @@ pub struct Ray {
     pub dir: Vec3,
 }
 
+/// [`Camera::ray`] with its per-column (`x_axis * x_c`) and per-row (`y_axis * y_c`) products
+/// tabulated: the same f64 operations in the same order, so the same rays bit for bit.
+#[derive(Clone, Debug)]
+pub struct RayGrid {
+    /// `col[axis][u]`, `row[axis][v]`: one array per axis, so a run of pixels vectorises.
+    col: [Vec<f64>; 3],
+    row: [Vec<f64>; 3],
+    perspective: bool,
+    /// `z_axis` (perspective: added last to the direction) or `center` (orthographic: the
+    /// origin's first term).
+    base: [f64; 3],
+    /// The constant part of every ray: the origin (perspective) or the direction (orthographic).
+    fixed: [f32; 3],
+}
+
+impl RayGrid {
+    fn new(camera: &Camera) -> RayGrid {
+        let p = &camera.pose;
+        let xs: Vec<DVec3> = (0..camera.width)
+            .map(|u| p.x_axis * camera.pixel_to_camera_xy(u, 0).0)
+            .collect();
+        let ys: Vec<DVec3> = (0..camera.height)
+            .map(|v| p.y_axis * camera.pixel_to_camera_xy(0, v).1)
+            .collect();
+        let split = |v: &[DVec3]| -> [Vec<f64>; 3] {
+            [
+                v.iter().map(|a| a.x).collect(),
+                v.iter().map(|a| a.y).collect(),
+                v.iter().map(|a| a.z).collect(),
+            ]
+        };
+        let (perspective, base, fixed) = match camera.projection {
+            Projection::Perspective => (true, p.z_axis, p.center),
+            Projection::Orthographic => (false, p.center, p.z_axis),
+        };
+        RayGrid {
+            col: split(&xs),
+            row: split(&ys),
+            perspective,
+            base: [base.x, base.y, base.z],
+            fixed: fixed.as_f32().to_array(),
+        }
+    }
+
+    /// Whether every ray starts at the same point (a perspective camera).
+    pub fn common_origin(&self) -> bool {
+        self.perspective
+    }
+
+    /// The varying part of pixel (u, v)'s ray along `axis`: its direction (perspective) or
+    /// origin (orthographic). `(x + y) + z` and `(c + x) + y` are `Camera::ray`'s sums.
+    #[inline(always)]
+    fn term(&self, axis: usize, u: usize, v: usize) -> f32 {
+        let (x, y) = (self.col[axis][u], self.row[axis][v]);
+        (if self.perspective {
+            x + y + self.base[axis]
+        } else {
+            self.base[axis] + x + y
+        }) as f32
+    }
+
+    /// The ray through the centre of pixel (u, v), as [`Camera::ray`] gives it.
+    #[inline(always)]
+    pub fn ray(&self, u: u32, v: u32) -> Ray {
+        let t = |a| self.term(a, u as usize, v as usize);
+        let varying = Vec3::new(t(0), t(1), t(2));
+        let fixed = Vec3::from_array(self.fixed);
+        if self.perspective {
+            Ray {
+                origin: fixed,
+                dir: varying,
+            }
+        } else {
+            Ray {
+                origin: varying,
+                dir: fixed,
+            }
+        }
+    }
+
+    /// The rays of the `N` pixels `(u0 + i, v)`, which must lie in the image, per axis:
+    /// `(origins[axis][i], dirs[axis][i])`, each equal to [`Camera::ray`]'s. Written as lane
+    /// loops, so a row of a packet costs a few vector additions.
+    #[inline(always)]
+    pub fn span<const N: usize>(&self, u0: u32, v: u32) -> ([[f32; N]; 3], [[f32; N]; 3]) {
+        let (u0, v) = (u0 as usize, v as usize);
+        let mut varying = [[0.0f32; N]; 3];
+        let mut fixed = [[0.0f32; N]; 3];
+        for a in 0..3 {
+            let col = &self.col[a][u0..u0 + N];
+            let y = self.row[a][v];
+            for i in 0..N {
+                let x = col[i];
+                varying[a][i] = (if self.perspective {
+                    x + y + self.base[a]
+                } else {
+                    self.base[a] + x + y
+                }) as f32;
+                fixed[a][i] = self.fixed[a];
+            }
+        }
+        if self.perspective {
+            (fixed, varying)
+        } else {
+            (varying, fixed)
+        }
+    }
+}
+
 /// Largest image side accepted (keeps `width * height` far from overflow).
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
@@ -333,6 +442,13 @@ impl Camera {
         }
     }
 
+    /// The per-column and per-row terms of [`Camera::ray`], computed once per image, so that a
+    /// renderer tracing many rays pays six f64 additions per ray instead of two divisions and
+    /// six multiplications. [`RayGrid::ray`] equals [`Camera::ray`] bit for bit.
+    pub fn ray_grid(&self) -> RayGrid {
+        RayGrid::new(self)
+    }
+
     /// Factor turning a hit's ray parameter (= z depth) into the distance along the ray.
     #[inline]
     pub fn distance_per_z(&self, u: u32, v: u32) -> f64 {
@@ -391,6 +507,52 @@ mod tests {
         .is_err());
         let back = Pose::from_matrix(p.matrix()).unwrap();
         assert_eq!(back, p);
+    }
+
+    /// The tabulated rays are `Camera::ray`'s bit for bit, perspective and orthographic, with
+    /// off-centre principal points and a tilted pose.
+    #[test]
+    fn ray_grid_equals_camera_ray() {
+        let pose = Pose::look_at(
+            DVec3::new(0.3, -2.0, 7.5),
+            DVec3::new(0.1, 0.2, -0.3),
+            DVec3::new(0.2, 1.0, 0.1),
+        )
+        .unwrap();
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let k = Intrinsics {
+                fx: 91.7,
+                fy: 88.3,
+                cx: 31.2,
+                cy: 20.9,
+            };
+            let cam = Camera::new(57, 41, projection, k, pose).unwrap();
+            let grid = cam.ray_grid();
+            assert_eq!(grid.common_origin(), projection == Projection::Perspective);
+            for v in 0..cam.height {
+                for u0 in 0..cam.width - 3 {
+                    let (o, d) = grid.span::<4>(u0, v);
+                    for i in 0..4 {
+                        let r = cam.ray(u0 + i as u32, v);
+                        for a in 0..3 {
+                            assert_eq!(o[a][i].to_bits(), r.origin.to_array()[a].to_bits());
+                            assert_eq!(d[a][i].to_bits(), r.dir.to_array()[a].to_bits());
+                        }
+                    }
+                }
+                for u in 0..cam.width {
+                    let (a, b) = (grid.ray(u, v), cam.ray(u, v));
+                    assert_eq!(
+                        a.origin.to_array().map(f32::to_bits),
+                        b.origin.to_array().map(f32::to_bits)
+                    );
+                    assert_eq!(
+                        a.dir.to_array().map(f32::to_bits),
+                        b.dir.to_array().map(f32::to_bits)
+                    );
+                }
+            }
+        }
     }
 
     #[test]

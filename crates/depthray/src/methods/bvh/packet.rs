@@ -55,10 +55,11 @@ pub struct IaAxis {
 /// copy of an active ray, so interval bounds over all lanes are bounds over the active ones;
 /// their best distance is `-inf`, so no box or triangle ever updates them.
 pub struct Packet {
-    pub rays: [Ray; LANES],
     pub active: u32,
-    /// Origin and inverse direction per axis and lane (IEEE `1 / d`, infinite for `d = 0`).
+    /// Origin, direction and inverse direction per axis and lane (IEEE `1 / d`, infinite for
+    /// `d = 0`).
     pub o: [F; 3],
+    pub d: [F; 3],
     pub inv: [F; 3],
     /// The watertight test's frame, computed exactly as `PreparedRay::new` does: axis
     /// permutation `k = [kx, ky, kz]`, shear `s = [sx, sy, sz]` and the permuted origin.
@@ -68,6 +69,8 @@ pub struct Packet {
     /// `Some(k)` when every lane has the same permutation (almost every primary packet): the
     /// triangle corners are then permuted once and broadcast.
     pub uniform: Option<[usize; 3]>,
+    /// Whether `k`, `s`, `ok` and `uniform` are set ([`Packet::frame`]).
+    pub framed: bool,
     pub ia: [IaAxis; 3],
 }
 
@@ -88,39 +91,107 @@ fn fmax(a: f32, b: f32) -> f32 {
     }
 }
 
-impl Packet {
-    /// A packet from `rays`; lanes whose bit is clear in `active` are ignored (`active != 0`).
-    #[inline(always)]
-    pub fn new(mut rays: [Ray; LANES], active: u32) -> Packet {
-        debug_assert!(active != 0);
-        let first = active.trailing_zeros() as usize;
-        for l in 0..LANES {
-            if active & (1 << l) == 0 {
-                rays[l] = rays[first];
-            }
+/// Lane-wise reduction as a tree of halvings (16 -> 8 -> 4 -> 2 -> 1), the form that compiles
+/// to a few vector min/max instructions; a left fold compiles to a serial chain of 16 scalar
+/// compares, which was most of the packet setup. `op` is `fmin` or `fmax`, on values that are
+/// never NaN (origins and IEEE inverses of finite directions).
+#[inline(always)]
+pub fn reduce(a: &F, op: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut m = *a;
+    let mut n = LANES / 2;
+    while n > 0 {
+        for i in 0..n {
+            m[i] = op(m[i], m[i + n]);
         }
-        let mut p = Packet {
-            rays,
-            active,
+        n /= 2;
+    }
+    m[0]
+}
+
+/// The largest lane of `t` (`-inf` lanes are inactive).
+#[inline(always)]
+pub fn lanes_max(t: &F) -> f32 {
+    reduce(t, fmax)
+}
+
+impl Packet {
+    /// A packet with no rays yet: fill [`Packet::o`] and [`Packet::d`], then [`Packet::load`].
+    /// One packet is reused for every packet of a band (it is 1.3 KB: returning a fresh one by
+    /// value per packet was a measurable copy).
+    pub fn empty() -> Packet {
+        Packet {
+            active: 0,
             o: [[0.0; LANES]; 3],
+            d: [[0.0; LANES]; 3],
             inv: [[0.0; LANES]; 3],
             k: [[0; LANES]; 3],
             s: [[0.0; LANES]; 3],
             ok: [[0.0; LANES]; 3],
             uniform: None,
+            framed: false,
             ia: [IaAxis::default(); 3],
-        };
+        }
+    }
+
+    /// Prepares the rays in `o` and `d` for traversal; lanes whose bit is clear in `active` are
+    /// ignored (`active != 0`). `common_origin`: every active lane has the same origin (a
+    /// perspective camera), which the interval test then exploits. The watertight test's
+    /// frame is left for [`Packet::frame`]: a packet that reaches no leaf (most packets off
+    /// the silhouette) never needs it.
+    #[inline(always)]
+    pub fn load(&mut self, active: u32, common_origin: bool) {
+        debug_assert!(active != 0);
+        self.active = active;
+        self.framed = false;
+        let first = active.trailing_zeros() as usize;
+        let full = active == u32::MAX >> (32 - LANES);
+        for a in 0..3 {
+            if !full {
+                let (of, df) = (self.o[a][first], self.d[a][first]);
+                for l in 0..LANES {
+                    let on = active & (1 << l) != 0;
+                    self.o[a][l] = if on { self.o[a][l] } else { of };
+                    self.d[a][l] = if on { self.d[a][l] } else { df };
+                }
+            }
+            let (o, d, inv) = (&self.o[a], &self.d[a], &mut self.inv[a]);
+            let mut neg = true;
+            let mut pos = true;
+            let mut infinite = false;
+            for l in 0..LANES {
+                inv[l] = 1.0 / d[l];
+                neg &= d[l].is_sign_negative();
+                pos &= d[l].is_sign_positive();
+                infinite |= inv[l].is_infinite();
+            }
+            let (o_lo, o_hi) = if common_origin {
+                (o[0], o[0])
+            } else {
+                (reduce(o, fmin), reduce(o, fmax))
+            };
+            self.ia[a] = IaAxis {
+                o_lo,
+                o_hi,
+                i_lo: reduce(inv, fmin),
+                i_hi: reduce(inv, fmax),
+                neg,
+                free: !(neg || pos),
+                infinite,
+                common_origin: o_lo == o_hi,
+            };
+        }
+    }
+
+    /// Computes the watertight test's frame (once per packet, at its first leaf).
+    #[inline(always)]
+    pub fn frame(&mut self) {
+        if self.framed {
+            return;
+        }
+        self.framed = true;
         // `PreparedRay::new`'s frame as lane loops with selects, so that this setup vectorises
         // (one lane at a time, with branches, it was a fifth of the render at 1024x1024). The
         // values selected and the divisions are exactly those of `PreparedRay::new`.
-        let mut d = [[0.0f32; LANES]; 3];
-        for (l, r) in rays.iter().enumerate() {
-            let (o, dir) = (r.origin.to_array(), r.dir.to_array());
-            for a in 0..3 {
-                p.o[a][l] = o[a];
-                d[a][l] = dir[a];
-            }
-        }
         let sel = |k: u32, v: [f32; 3]| {
             if k == 0 {
                 v[0]
@@ -130,9 +201,10 @@ impl Packet {
                 v[2]
             }
         };
+        let (o, d) = (&self.o, &self.d);
         for l in 0..LANES {
             let dl = [d[0][l], d[1][l], d[2][l]];
-            let ol = [p.o[0][l], p.o[1][l], p.o[2][l]];
+            let ol = [o[0][l], o[1][l], o[2][l]];
             let (ax, ay, az) = (dl[0].abs(), dl[1].abs(), dl[2].abs());
             let kz: u32 = if ax > ay && ax > az {
                 0
@@ -145,42 +217,35 @@ impl Packet {
             let ky0 = if kx0 == 2 { 0 } else { kx0 + 1 };
             let dz = sel(kz, dl);
             let (kx, ky) = if dz < 0.0 { (ky0, kx0) } else { (kx0, ky0) };
-            p.k[0][l] = kx;
-            p.k[1][l] = ky;
-            p.k[2][l] = kz;
-            p.s[0][l] = sel(kx, dl) / dz;
-            p.s[1][l] = sel(ky, dl) / dz;
-            p.s[2][l] = 1.0 / dz;
-            p.ok[0][l] = sel(kx, ol);
-            p.ok[1][l] = sel(ky, ol);
-            p.ok[2][l] = sel(kz, ol);
-            for a in 0..3 {
-                p.inv[a][l] = 1.0 / dl[a];
-            }
+            self.k[0][l] = kx;
+            self.k[1][l] = ky;
+            self.k[2][l] = kz;
+            self.s[0][l] = sel(kx, dl) / dz;
+            self.s[1][l] = sel(ky, dl) / dz;
+            self.s[2][l] = 1.0 / dz;
+            self.ok[0][l] = sel(kx, ol);
+            self.ok[1][l] = sel(ky, ol);
+            self.ok[2][l] = sel(kz, ol);
         }
-        let k0 = [p.k[0][0], p.k[1][0], p.k[2][0]];
+        let k = &self.k;
         let mut same = true;
         for l in 0..LANES {
-            same &= (p.k[0][l] == k0[0]) & (p.k[1][l] == k0[1]) & (p.k[2][l] == k0[2]);
+            same &= (k[0][l] == k[0][0]) & (k[1][l] == k[1][0]) & (k[2][l] == k[2][0]);
         }
-        let uniform = same;
-        let k0 = k0.map(|k| k as usize);
-        p.uniform = uniform.then_some(k0);
-        for a in 0..3 {
-            let neg = d[a].iter().all(|v| v.is_sign_negative());
-            let pos = d[a].iter().all(|v| v.is_sign_positive());
-            let (o, inv) = (&p.o[a], &p.inv[a]);
-            p.ia[a] = IaAxis {
-                o_lo: o.iter().copied().fold(f32::INFINITY, fmin),
-                o_hi: o.iter().copied().fold(f32::NEG_INFINITY, fmax),
-                i_lo: inv.iter().copied().fold(f32::INFINITY, fmin),
-                i_hi: inv.iter().copied().fold(f32::NEG_INFINITY, fmax),
-                neg,
-                free: !(neg || pos),
-                infinite: inv.iter().any(|v| v.is_infinite()),
-                common_origin: o.iter().all(|&v| v == o[0]),
-            };
+        self.uniform = same.then_some([k[0][0], k[1][0], k[2][0]].map(|k| k as usize));
+    }
+
+    /// A packet of arbitrary rays (any origins; inactive lanes ignored).
+    pub fn from_rays(rays: &[Ray; LANES], active: u32) -> Packet {
+        let mut p = Packet::empty();
+        for (l, r) in rays.iter().enumerate() {
+            let (ro, rd) = (r.origin.to_array(), r.dir.to_array());
+            for a in 0..3 {
+                p.o[a][l] = ro[a];
+                p.d[a][l] = rd[a];
+            }
         }
+        p.load(active, false);
         p
     }
 
@@ -280,9 +345,10 @@ impl Packet {
     /// (`p[3 * corner + axis]`), the same operations in the same order, as `nearest_soa` does
     /// for one ray and many triangles. Returns per lane `t` (`+inf` where it misses) and the
     /// mask of lanes where an edge function rounded to zero: those need the f64 fallback, so
-    /// the caller redoes them with [`Packet::exact`].
+    /// the caller redoes them with [`Packet::exact`]. Needs [`Packet::frame`].
     #[inline(always)]
     pub fn triangle(&self, p: &[f32; 9]) -> (F, u32) {
+        debug_assert!(self.framed);
         match self.uniform {
             Some(k) => self.triangle_with(|_, c, w| p[3 * c + k[w]]),
             None => self.triangle_with(|l, c, w| {
@@ -336,7 +402,12 @@ impl Packet {
     pub fn exact(&self, l: usize, p: &[f32; 9]) -> Option<f32> {
         use crate::geom::Vec3;
         let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-        PreparedRay::new(&self.rays[l]).intersect(c(0), c(1), c(2))
+        let lane = |v: &[F; 3]| Vec3::new(v[0][l], v[1][l], v[2][l]);
+        let ray = Ray {
+            origin: lane(&self.o),
+            dir: lane(&self.d),
+        };
+        PreparedRay::new(&ray).intersect(c(0), c(1), c(2))
     }
 }
 
@@ -368,7 +439,8 @@ mod tests {
                     ),
                 }
             });
-            let pk = Packet::new(rays, u32::MAX >> (32 - LANES));
+            let mut pk = Packet::from_rays(&rays, u32::MAX >> (32 - LANES));
+            pk.frame();
             for i in 0..mesh.num_triangles() {
                 let c = mesh.corners(i);
                 let mut p = [0.0; 9];

@@ -6,8 +6,16 @@
 //! packet descends as one, each wide node is culled for the whole packet by one interval test
 //! of all its children (see [`Packet::ia_test`]), children are pushed farthest first so the
 //! nearest is popped next, and a node whose entry bound exceeds the packet's largest best hit
-//! is skipped. In a leaf each ray first tests the leaf's box, then the rays that pass test every
-//! triangle, all lanes at once.
+//! is skipped. A leaf child is entered only by the rays whose own slab test passes its box;
+//! they test every triangle, all lanes at once.
+//!
+//! Per-packet costs matter as much as the traversal at these sizes (a 4x4 packet at 1024² on
+//! the Bunny visits 6.4 nodes and tests 3.7 triangles): rays come from a per-image table of
+//! the camera's column and row terms ([`RayGrid`], bit-identical to `Camera::ray`), one packet
+//! is reused in place, the watertight frame is computed at the packet's first leaf only, and
+//! interior packets of a `z`-depth image copy their results out row by row. Together with
+//! testing per ray only at leaves (below) these cut the instructions of a Bunny 1024² view by
+//! 39 % and of a Dragon one by 28 % (callgrind, AVX2 path).
 //!
 //! Exactness (same image as `naive` bit for bit): every triangle test is the shared watertight
 //! test (the lane kernel repeats its operations; lanes needing the f64 fallback call it), the
@@ -24,10 +32,10 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::packet::{Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
+use super::packet::{lanes_max, Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
 use super::wide::{leaf_of, Bvh, WIDTH};
-use crate::camera::{Camera, Ray};
-use crate::image::DepthImage;
+use crate::camera::{Camera, Ray, RayGrid};
+use crate::image::{DepthImage, DepthKind};
 use crate::intersect::Hit;
 use crate::mesh::Mesh;
 use crate::methods::{depth_value, Counters, Method, RenderOptions, Rendered, Renderer};
@@ -65,27 +73,24 @@ struct Best {
     id: [u32; LANES],
 }
 
-#[inline(always)]
-fn packet_max(t: &F) -> f32 {
-    t.iter()
-        .copied()
-        .fold(f32::NEG_INFINITY, |a, b| if b > a { b } else { a })
-}
-
 /// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds, for every inner node
 /// tested and every leaf entered, the rays of the packet still active there (those whose own
 /// slab test passed the node's box); `ray_triangle_tests` adds those rays for each triangle
 /// of a leaf.
 ///
 /// Masked packet traversal: the interval test culls children for the whole packet (cheap, one
-/// test for all children); each surviving child is then tested per ray, and only the rays that
-/// enter it go on. Without the per-ray step a 4x4 packet at 256x256 on the Dragon (30 triangles
-/// per pixel) visited 204 nodes per ray, because the packet's frustum overlaps many boxes that
-/// no ray of the packet enters.
+/// test for all children); each surviving leaf child is then tested per ray, and only the rays
+/// that enter it test its triangles. Measured alternatives (instructions per view, callgrind):
+/// - a per-ray test of every child, inner ones too: 15-18 % more at 1024² (Bunny, Dragon),
+///   because there the packet is narrow and the interval test already culls almost as well
+///   (6.41 against 6.44 node visits per packet on the Bunny), 5 % less at Dragon 256²;
+/// - no per-ray test at all: nodes per ray at Dragon 256² (30 triangles per pixel) go from 6.5
+///   to 59 and triangles from 2.0 to 97, 1.7 times the work, because the packet's frustum
+///   overlaps many leaves that none of its rays enters.
 #[inline(always)]
 fn trace_packet<const STATS: bool>(
     bvh: &Bvh,
-    pk: &Packet,
+    pk: &mut Packet,
     stack: &mut Vec<Entry>,
     c: &mut Counters,
 ) -> Best {
@@ -116,6 +121,7 @@ fn trace_packet<const STATS: bool>(
             c.nodes_visited += e.mask.count_ones() as u64;
         }
         if let Some((first, count)) = leaf_of(e.code) {
+            pk.frame();
             let mask = e.mask;
             for tri in &bvh.tris[first..first + count] {
                 if STATS {
@@ -149,7 +155,7 @@ fn trace_packet<const STATS: bool>(
                     }
                 }
             }
-            t_max = packet_max(&best.t);
+            t_max = lanes_max(&best.t);
             continue;
         }
         let node = &bvh.nodes[e.code as usize];
@@ -160,7 +166,12 @@ fn trace_packet<const STATS: bool>(
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
             mask &= mask - 1;
-            let rays = pk.ray_box(node, lane, &best.t) & e.mask;
+            // Per-ray box tests for leaves only: see the module docs.
+            let rays = if leaf_of(node.child[lane]).is_some() {
+                pk.ray_box(node, lane, &best.t) & e.mask
+            } else {
+                e.mask
+            };
             if rays == 0 {
                 continue;
             }
@@ -190,6 +201,7 @@ fn trace_packet<const STATS: bool>(
 fn trace_band<const STATS: bool>(
     bvh: &Bvh,
     camera: &Camera,
+    grid: &RayGrid,
     opts: &RenderOptions,
     v0: u32,
     depth: &mut [f32],
@@ -199,27 +211,57 @@ fn trace_band<const STATS: bool>(
     let (w, h) = (camera.width, camera.height);
     let stride = opts.row_stride.max(1);
     let mut stack = Vec::with_capacity(256);
-    let blank = Ray {
-        origin: Default::default(),
-        dir: Default::default(),
-    };
+    let mut pk = Packet::empty();
+    // Interior packets (all 16 pixels inside the image, every row traced) skip the per-lane
+    // bounds checks.
+    let rows_full = v0 + PACKET_H <= h && stride == 1;
     for u0 in (0..w).step_by(PACKET_W as usize) {
-        let mut rays = [blank; LANES];
         let mut active = 0u32;
-        for (l, ray) in rays.iter_mut().enumerate() {
-            let (u, v) = (u0 + l as u32 % PACKET_W, v0 + l as u32 / PACKET_W);
-            if u < w && v < h && v % stride == 0 {
-                *ray = camera.ray(u, v);
-                active |= 1 << l;
+        let full = rows_full && u0 + PACKET_W <= w;
+        if full {
+            const W: usize = PACKET_W as usize;
+            for r in 0..PACKET_H as usize {
+                let (o, d) = grid.span::<W>(u0, v0 + r as u32);
+                for a in 0..3 {
+                    pk.o[a][r * W..(r + 1) * W].copy_from_slice(&o[a]);
+                    pk.d[a][r * W..(r + 1) * W].copy_from_slice(&d[a]);
+                }
+            }
+            active = u32::MAX >> (32 - LANES);
+        } else {
+            for l in 0..LANES {
+                let (u, v) = (u0 + l as u32 % PACKET_W, v0 + l as u32 / PACKET_W);
+                if u < w && v < h && v % stride == 0 {
+                    let r = grid.ray(u, v);
+                    let (ro, rd) = (r.origin.to_array(), r.dir.to_array());
+                    for a in 0..3 {
+                        pk.o[a][l] = ro[a];
+                        pk.d[a][l] = rd[a];
+                    }
+                    active |= 1 << l;
+                }
             }
         }
         if active == 0 {
             continue;
         }
-        let pk = Packet::new(rays, active);
-        let best = trace_packet::<STATS>(bvh, &pk, &mut stack, &mut c);
+        pk.load(active, grid.common_origin());
+        let best = trace_packet::<STATS>(bvh, &mut pk, &mut stack, &mut c);
         if STATS {
             c.rays += active.count_ones() as u64;
+        }
+        if full && opts.depth == DepthKind::Z {
+            // A miss has `t = inf` and `id = u32::MAX`, which are its depth and its id (-1)
+            // already: whole rows are copied.
+            const W: usize = PACKET_W as usize;
+            for r in 0..PACKET_H as usize {
+                let i = r * w as usize + u0 as usize;
+                depth[i..i + W].copy_from_slice(&best.t[r * W..(r + 1) * W]);
+                for (k, id) in ids[i..i + W].iter_mut().enumerate() {
+                    *id = best.id[r * W + k] as i32;
+                }
+            }
+            continue;
         }
         for l in 0..LANES {
             if active & (1 << l) == 0 {
@@ -246,12 +288,13 @@ crate::simd_dispatch! {
     fn band_plain(
         bvh: &Bvh,
         camera: &Camera,
+        grid: &RayGrid,
         opts: &RenderOptions,
         v0: u32,
         depth: &mut [f32],
         ids: &mut [i32]
     ) -> Counters {
-        trace_band::<false>(bvh, camera, opts, v0, depth, ids)
+        trace_band::<false>(bvh, camera, grid, opts, v0, depth, ids)
     }
 }
 
@@ -259,12 +302,13 @@ crate::simd_dispatch! {
     fn band_stats(
         bvh: &Bvh,
         camera: &Camera,
+        grid: &RayGrid,
         opts: &RenderOptions,
         v0: u32,
         depth: &mut [f32],
         ids: &mut [i32]
     ) -> Counters {
-        trace_band::<true>(bvh, camera, opts, v0, depth, ids)
+        trace_band::<true>(bvh, camera, grid, opts, v0, depth, ids)
     }
 }
 
@@ -273,6 +317,7 @@ impl Bvh {
     pub(crate) fn render(&self, camera: &Camera, opts: &RenderOptions) -> (DepthImage, Counters) {
         let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
         let band = camera.width as usize * PACKET_H as usize;
+        let grid = camera.ray_grid();
         let counters = image
             .depth
             .par_chunks_mut(band)
@@ -281,9 +326,9 @@ impl Bvh {
             .map(|(b, (depth, ids))| {
                 let v0 = b as u32 * PACKET_H;
                 if opts.stats {
-                    band_stats(self, camera, opts, v0, depth, ids)
+                    band_stats(self, camera, &grid, opts, v0, depth, ids)
                 } else {
-                    band_plain(self, camera, opts, v0, depth, ids)
+                    band_plain(self, camera, &grid, opts, v0, depth, ids)
                 }
             })
             .reduce(Counters::default, Counters::add);
@@ -313,7 +358,8 @@ crate::simd_dispatch! {
             let mut lanes = [chunk[0]; LANES];
             lanes[..chunk.len()].copy_from_slice(chunk);
             let active = u32::MAX >> (32 - chunk.len());
-            let best = trace_packet::<false>(bvh, &Packet::new(lanes, active), &mut stack, &mut c);
+            let mut pk = Packet::from_rays(&lanes, active);
+            let best = trace_packet::<false>(bvh, &mut pk, &mut stack, &mut c);
             out.extend((0..chunk.len()).map(|l| Hit {
                 t: best.t[l],
                 triangle: best.id[l],
