@@ -1,18 +1,161 @@
 //! Build and render statistics of the `bvh` method on one mesh, validated against `naive`.
 //!
-//! `cargo run --release --example bvh_stats -- MESH [--views N] [--size S] [--big S] [--no-check]`
+//! `cargo run --release --example bvh_stats -- MESH [--views N] [--size S] [--big S] [--no-check]
+//! [--memory]`
 //!
 //! Prints the build time (best of 5), SAH cost, node/leaf counts, depth; the per-view render
 //! time for `fibonacci:N` views at S² and for one view at BIG² (perspective fitted cameras,
 //! all threads, one warm-up pass, best of 3); Mrays/s; nodes and triangles per ray; and whether
 //! the images equal `naive`'s on a sample of rows. Timings are printed, never asserted.
+//!
+//! `MESH` is a file, or `grid:T` for the generated wavy height field of about `T` triangles that
+//! `benches/large_mesh.py` renders. With `--memory` it prints, instead, the memory of each phase
+//! of one build: heap bytes (a counting allocator: peak above the start of the phase, and what
+//! is still live after it) and the resident set (VmHWM after resetting it, minus VmRSS before).
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use std::sync::Arc;
 use std::time::Instant;
 
-use depthray::methods::bvh::{Bvh, LANES, WIDTH};
+use depthray::methods::bvh::{BinaryBvh, Bvh, LANES, WIDTH};
 use depthray::views::ViewPreset;
-use depthray::{Camera, Method, Projection, RenderOptions, Scene};
+use depthray::{Camera, Mesh, Method, Projection, RenderOptions, Scene};
+
+/// The system allocator, counting live heap bytes and their peak (for `--memory`).
+struct Counting;
+
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc(l) };
+        if !p.is_null() {
+            grew(l.size());
+        }
+        p
+    }
+    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc_zeroed(l) };
+        if !p.is_null() {
+            grew(l.size());
+        }
+        p
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) };
+        LIVE.fetch_sub(l.size(), Relaxed);
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
+        let q = unsafe { System.realloc(p, l, new) };
+        if !q.is_null() {
+            LIVE.fetch_sub(l.size(), Relaxed);
+            grew(new);
+        }
+        q
+    }
+}
+
+fn grew(bytes: usize) {
+    let now = LIVE.fetch_add(bytes, Relaxed) + bytes;
+    PEAK.fetch_max(now, Relaxed);
+}
+
+#[global_allocator]
+static ALLOC: Counting = Counting;
+
+/// `VmRSS` or `VmHWM` of this process in MB (0 where `/proc` is unavailable).
+fn proc_mb(field: &str) -> f64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with(field))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// Measures `f` as one phase: prints its heap peak above the heap at its start, the heap it
+/// leaves live, and its resident-set peak above the resident set at its start.
+fn phase<T>(what: &str, f: impl FnOnce() -> T) -> T {
+    const MB: f64 = 1024.0 * 1024.0;
+    // Linux >= 4.0: writing 5 resets VmHWM to the current resident set.
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+    let rss0 = proc_mb("VmRSS:");
+    let live0 = LIVE.load(Relaxed);
+    PEAK.store(live0, Relaxed);
+    let t = Instant::now();
+    let r = f();
+    let secs = t.elapsed().as_secs_f64();
+    let (peak, live) = (PEAK.load(Relaxed), LIVE.load(Relaxed));
+    println!(
+        "{what:<28} {secs:7.3} s   heap peak +{:7.1} MB, live after {:+7.1} MB   RSS peak +{:7.1} MB",
+        (peak - live0) as f64 / MB,
+        (live as f64 - live0 as f64) / MB,
+        proc_mb("VmHWM:") - rss0
+    );
+    r
+}
+
+/// The wavy height field of `benches/large_mesh.py`: an n x n vertex grid, 2 (n - 1)^2
+/// triangles, at least `triangles`.
+fn grid_mesh(triangles: usize) -> Mesh {
+    let n = ((triangles as f64 / 2.0).sqrt().ceil() as usize + 1).max(2);
+    let at = |i: usize| -1.0 + 2.0 * i as f32 / (n - 1) as f32;
+    let mut p = Vec::with_capacity(n * n);
+    for r in 0..n {
+        for c in 0..n {
+            let (x, y) = (at(c), at(r));
+            let z = 0.1 * (9.0 * x).sin() * (7.0 * y).cos() + 0.05 * (31.0 * x * y).sin();
+            p.push([x, y, z]);
+        }
+    }
+    let quads = (0..n - 1).flat_map(|r| (0..n - 1).map(move |c| (r * n + c) as u32));
+    let n32 = n as u32;
+    let mut t: Vec<[u32; 3]> = quads.clone().map(|i| [i, i + 1, i + n32 + 1]).collect();
+    t.extend(quads.map(|i| [i, i + n32 + 1, i + n32]));
+    Mesh::new(p, t).unwrap()
+}
+
+/// FNV-1a over the wide nodes and leaf triangles: equal digests mean the same tree, bit for bit.
+fn digest(bvh: &Bvh) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |w: u32| {
+        for b in w.to_le_bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for n in &bvh.nodes {
+        n.lo.iter()
+            .chain(&n.hi)
+            .flatten()
+            .for_each(|v| eat(v.to_bits()));
+        n.child.iter().for_each(|&c| eat(c));
+    }
+    for t in &bvh.tris {
+        t.p.iter().for_each(|v| eat(v.to_bits()));
+        eat(t.index);
+    }
+    h
+}
+
+/// `--memory`: the phases of one build (after a warm-up build, so the thread pool exists).
+fn memory(mesh: &Mesh) {
+    drop(Bvh::build(mesh));
+    println!("memory of one build (warm thread pool):");
+    let bin = phase("binary tree (BinaryBvh)", || BinaryBvh::build(mesh));
+    let bvh = phase("flatten + leaf triangles", || Bvh::from_binary(mesh, bin));
+    drop(bvh);
+    let bvh = phase("Bvh::build (all phases)", || Bvh::build(mesh));
+    println!("tree digest {:016x}", digest(&bvh));
+    println!(
+        "final: {} wide nodes ({:.1} MB), {} leaf triangles ({:.1} MB)",
+        bvh.nodes.len(),
+        (bvh.nodes.capacity() * std::mem::size_of_val(&bvh.nodes[0])) as f64 / 1048576.0,
+        bvh.tris.len(),
+        (bvh.tris.capacity() * std::mem::size_of_val(&bvh.tris[0])) as f64 / 1048576.0,
+    );
+}
 
 fn arg(args: &[String], name: &str, default: u32) -> u32 {
     args.iter()
@@ -85,13 +228,20 @@ fn main() {
     let views = arg(&args, "--views", 20);
     let size = arg(&args, "--size", 256);
     let big = arg(&args, "--big", 1024);
-    let mesh = Arc::new(depthray::io::load(std::path::Path::new(path)).unwrap().mesh);
+    let mesh = Arc::new(match path.strip_prefix("grid:") {
+        Some(t) => grid_mesh(t.parse().expect("grid:TRIANGLES")),
+        None => depthray::io::load(std::path::Path::new(path)).unwrap().mesh,
+    });
     println!(
         "mesh {path}: {} triangles; rayon threads {}; SIMD {}; {WIDTH}-wide nodes, {LANES}-ray packets",
         mesh.num_triangles(),
         rayon::current_num_threads(),
         depthray::simd::level().name()
     );
+    if args.iter().any(|a| a == "--memory") {
+        memory(&mesh);
+        return;
+    }
 
     let mut build_s = f64::INFINITY;
     let mut bvh = None;
@@ -118,6 +268,7 @@ fn main() {
         bvh.wide_depth(),
         mesh.num_triangles() as f64 / s.leaves.max(1) as f64
     );
+    println!("tree digest {:016x}", digest(&bvh));
     drop(bvh);
 
     let scene = Scene::new(mesh.clone(), Method::Bvh).unwrap();

@@ -159,13 +159,16 @@ fn check_invariants(mesh: &Mesh, what: &str) {
         }
         assert!(bvh.max_depth() >= 1 || n <= MAX_LEAF);
     }
-    // The binary tree: boxes nest, reachable leaves cover every primitive once.
+    // The binary tree: boxes nest, reachable leaves cover every primitive once, and the node
+    // array holds exactly the tree (no unused slots; children adjacent).
     let bin = BinaryBvh::build(mesh);
     let mut covered = 0;
+    let mut reached = 0;
     if n > 0 {
         let mut stack = vec![0usize];
         while let Some(i) = stack.pop() {
             let node = bin.nodes[i];
+            reached += 1;
             if node.is_leaf() {
                 let (first, count) = node.leaf_range();
                 covered += count;
@@ -178,6 +181,7 @@ fn check_invariants(mesh: &Mesh, what: &str) {
                     }
                 }
             } else {
+                assert_eq!(node.b, node.a + 1, "{what}: children adjacent");
                 for c in [node.a as usize, node.b as usize] {
                     let ch = bin.nodes[c];
                     assert!((0..3).all(|k| node.min[k] <= ch.min[k] && ch.max[k] <= node.max[k]));
@@ -187,7 +191,24 @@ fn check_invariants(mesh: &Mesh, what: &str) {
         }
     }
     assert_eq!(covered, n, "{what}: binary leaves cover every primitive");
+    assert_eq!(
+        reached,
+        bin.nodes.len(),
+        "{what}: every binary node is in the tree"
+    );
+    assert_eq!(
+        bin.nodes.len(),
+        bin.stats.nodes,
+        "{what}: binary node count"
+    );
     assert_eq!(bin.stats, bvh.build_stats());
+    // Where the build tasks put their subtrees in the binary node array depends on timing;
+    // the flattened tree must not.
+    let again = Bvh::from_binary(mesh, bin);
+    assert!(
+        again.nodes == bvh.nodes && again.tris == bvh.tris,
+        "{what}: the wide tree differs between two builds"
+    );
 }
 
 #[test]
@@ -195,6 +216,8 @@ fn invariants_on_analytic_meshes_and_soups() {
     check_invariants(&icosphere(4, 1.0), "icosphere");
     check_invariants(&stairs(7), "stairs");
     check_invariants(&soup(5000, 1, 0.05), "soup");
+    // Enough triangles for several levels of parallel subtrees and parallel binning.
+    check_invariants(&perturbed_icosphere(6, 1.0, 0.05), "big icosphere");
     check_invariants(&soup(3, 2, 0.5), "tiny soup");
     check_invariants(&Mesh::new(vec![], vec![]).unwrap(), "empty");
     check_invariants(&duplicated(&icosphere(2, 1.0)), "duplicated");

@@ -9,10 +9,26 @@
 //!
 //! Node boxes are the min/max of the f32 triangle corners, merged with min/max only: every box
 //! contains its triangles exactly, no rounding anywhere.
+//!
+//! Memory (the peak matters on big meshes: 10M triangles are 305 MiB of `PrimRef`s): the node
+//! array holds only the nodes of the tree. Subtrees of up to [`PAR_SUBTREE`] primitives are
+//! built by one task into its own small buffer and then appended to the shared array under a
+//! lock; the few nodes above them are appended as they are split. (Dead end: giving every
+//! subtree over `n` primitives its `2n - 1` possible slots up front, so that tasks could write
+//! without a lock, made the array 3 to 3.5 times larger than the tree, 611 MiB on 10M
+//! triangles, all of it resident: the slots were initialised, and the used ones are scattered
+//! over every page anyway.) Measured with
+//! `cargo run --release --example bvh_stats -- grid:10000000 --memory` on 2 threads, resident
+//! peak above the mesh: binary tree 916 -> 482 MiB; whole `Bvh::build` 1474 -> 596 MiB (the
+//! finished `Bvh` is 558 MiB); Dragon build time unchanged or slightly lower. See
+//! [`Bvh::from_binary`](super::wide::Bvh::from_binary) for the order in which the parts are
+//! freed.
 
 // Lane loops index several fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
 #![allow(clippy::needless_range_loop)]
+
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -168,6 +184,15 @@ impl BinNode {
             hi: [self.max[0], self.max[1], self.max[2], 0.0],
         }
     }
+    /// This node with its child links moved by `base` (a leaf's links are primitive positions
+    /// and stay).
+    fn moved(mut self, base: u32) -> BinNode {
+        if !self.is_leaf() {
+            self.a += base;
+            self.b += base;
+        }
+        self
+    }
     fn new(b: &Bounds4, a: u32, bb: u32) -> BinNode {
         BinNode {
             min: b.min3(),
@@ -178,11 +203,11 @@ impl BinNode {
     }
 }
 
-/// The binary tree: node slots (a subtree over `n` primitives owns `2n - 1` consecutive slots,
-/// so both halves of a split can be written in parallel; slots of subtrees that stopped early
-/// stay unused) and the primitives in leaf order.
+/// The binary tree: its nodes and the primitives in leaf order.
 pub struct BinaryBvh {
-    /// Slot 0 is the root. Only slots reachable from the root are meaningful.
+    /// Node 0 is the root; the two children of an inner node are adjacent (`b = a + 1`), and
+    /// every node is reachable from the root. Where each subtree lies in the array depends on
+    /// which build task finished first; the tree itself does not.
     pub nodes: Vec<BinNode>,
     /// Primitives permuted so that each leaf's are consecutive.
     pub prims: Vec<PrimRef>,
@@ -414,56 +439,50 @@ fn bounds_of(prims: &[PrimRef]) -> (Bounds4, Bounds4) {
     (b, cb)
 }
 
-/// Builds the subtree over `prims` (global positions `first..`) into `nodes` (its `2n - 1`
-/// slots, the first being `slot`).
-#[allow(clippy::too_many_arguments)]
-fn build_rec(
+/// How a node is split: the primitives `..mid` go left (already partitioned), with the boxes
+/// and centroid boxes of both sides.
+struct Children {
+    mid: usize,
+    lb: Bounds4,
+    rb: Bounds4,
+    lcb: Bounds4,
+    rcb: Bounds4,
+}
+
+/// Decides whether the node over `prims` (box `bounds`, centroid box `cbounds`) is a leaf
+/// (`None`) or is split, and partitions `prims` if so.
+fn decide(
     prims: &mut [PrimRef],
-    first: u32,
-    nodes: &mut [BinNode],
-    slot: u32,
-    bounds: Bounds4,
-    cbounds: Bounds4,
-    depth: usize,
+    bounds: &Bounds4,
+    cbounds: &Bounds4,
     scratch: &mut Bins,
-) -> Acc {
+) -> Option<Children> {
     let n = prims.len();
-    debug_assert_eq!(nodes.len(), 2 * n - 1);
-    let area = bounds.half_area();
-    let leaf = |nodes: &mut [BinNode]| {
-        nodes[0] = BinNode::new(&bounds, first, BinNode::LEAF | n as u32);
-        Acc {
-            nodes: 1,
-            leaves: 1,
-            max_depth: depth,
-            cost: area * n as f64 * COST_TRIANGLE,
-        }
-    };
     if n <= MIN_LEAF {
-        return leaf(nodes);
+        return None;
     }
+    let area = bounds.half_area();
     if n == 2 {
         // Half of all nodes: decide in closed form, without bins.
         let (a, b) = (&prims[0], &prims[1]);
-        let (ba, bb) = (
+        let (lb, rb) = (
             Bounds4 { lo: a.lo, hi: a.hi },
             Bounds4 { lo: b.lo, hi: b.hi },
         );
-        let split_cost = area * COST_NODE + (ba.half_area() + bb.half_area()) * COST_TRIANGLE;
+        let split_cost = area * COST_NODE + (lb.half_area() + rb.half_area()) * COST_TRIANGLE;
         if area * 2.0 * COST_TRIANGLE <= split_cost {
-            return leaf(nodes);
+            return None;
         }
-        nodes[0] = BinNode::new(&bounds, slot + 1, slot + 2);
-        nodes[1] = BinNode::new(&ba, first, BinNode::LEAF | 1);
-        nodes[2] = BinNode::new(&bb, first + 1, BinNode::LEAF | 1);
-        return Acc {
-            nodes: 3,
-            leaves: 2,
-            max_depth: depth + 1,
-            cost: split_cost,
-        };
+        // (Both children are leaves: their centroid boxes are never used.)
+        return Some(Children {
+            mid: 1,
+            lb,
+            rb,
+            lcb: lb,
+            rcb: rb,
+        });
     }
-    let binner = Binner::new(&cbounds, n);
+    let binner = Binner::new(cbounds, n);
     // Dead end: returning the 1.7 kB of bins by value from every node (and resetting all 16
     // of them for a node of 3 primitives) cost a tenth of the build in `memmove`/`memset`;
     // one scratch array per task, reset only where used, is passed down instead.
@@ -478,56 +497,148 @@ fn build_rec(
     let bins: &Bins = scratch;
     let split = best_split(bins, &binner);
     let leaf_cost = area * n as f64 * COST_TRIANGLE;
-    let (mid, lb, rb, lcb, rcb) = match split {
+    match split {
         Some(s) => {
             let split_cost = area * COST_NODE + s.cost * COST_TRIANGLE;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
-                return leaf(nodes);
+                return None;
             }
             let (mid, lcb, rcb) = partition(prims, &binner, s.axis, s.bin);
             debug_assert!(mid > 0 && mid < n);
-            (mid, s.left, s.right, lcb, rcb)
+            Some(Children {
+                mid,
+                lb: s.left,
+                rb: s.right,
+                lcb,
+                rcb,
+            })
         }
         None => {
             // Every centroid coincides (duplicates, or many tiny triangles at one point): no
             // split separates them. Small sets become a leaf; larger ones are halved by position.
             if n <= MAX_LEAF {
-                return leaf(nodes);
+                return None;
             }
             let mid = n / 2;
             let (lb, lcb) = bounds_of(&prims[..mid]);
             let (rb, rcb) = bounds_of(&prims[mid..]);
-            (mid, lb, rb, lcb, rcb)
+            Some(Children {
+                mid,
+                lb,
+                rb,
+                lcb,
+                rcb,
+            })
         }
+    }
+}
+
+fn leaf(bounds: &Bounds4, first: u32, n: usize, depth: usize) -> (BinNode, Acc) {
+    let node = BinNode::new(bounds, first, BinNode::LEAF | n as u32);
+    let acc = Acc {
+        nodes: 1,
+        leaves: 1,
+        max_depth: depth,
+        cost: bounds.half_area() * n as f64 * COST_TRIANGLE,
     };
-    let (root, rest) = nodes.split_first_mut().expect("a node slot");
-    let (lnodes, rnodes) = rest.split_at_mut(2 * mid - 1);
-    let (lprims, rprims) = prims.split_at_mut(mid);
-    let (lslot, rslot) = (slot + 1, slot + 2 * mid as u32);
-    *root = BinNode::new(&bounds, lslot, rslot);
-    let rfirst = first + mid as u32;
-    let (l, r) = if n > PAR_SUBTREE {
-        rayon::join(
-            || build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1, scratch),
-            || {
-                let mut own = [[EMPTY_BIN; BINS]; 3];
-                build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1, &mut own)
-            },
-        )
-    } else {
-        (
-            build_rec(lprims, first, lnodes, lslot, lb, lcb, depth + 1, scratch),
-            build_rec(rprims, rfirst, rnodes, rslot, rb, rcb, depth + 1, scratch),
-        )
-    };
+    (node, acc)
+}
+
+fn inner_acc(bounds: &Bounds4, depth: usize, l: Acc, r: Acc) -> Acc {
     Acc {
         nodes: 1,
         leaves: 0,
         max_depth: depth,
-        cost: area * COST_NODE,
+        cost: bounds.half_area() * COST_NODE,
     }
     .add(l)
     .add(r)
+}
+
+/// Builds the subtree over `prims` (global positions `first..`) on this thread and returns its
+/// root node; the nodes below the root are appended to `out` (each pair of children together,
+/// before their subtrees), their child links being positions in `out`.
+fn build_rec(
+    prims: &mut [PrimRef],
+    first: u32,
+    out: &mut Vec<BinNode>,
+    bounds: Bounds4,
+    cbounds: Bounds4,
+    depth: usize,
+    scratch: &mut Bins,
+) -> (BinNode, Acc) {
+    let Some(c) = decide(prims, &bounds, &cbounds, scratch) else {
+        return leaf(&bounds, first, prims.len(), depth);
+    };
+    let at = out.len();
+    out.extend([BinNode::UNUSED; 2]);
+    let (lprims, rprims) = prims.split_at_mut(c.mid);
+    let rfirst = first + c.mid as u32;
+    let (l, la) = build_rec(lprims, first, out, c.lb, c.lcb, depth + 1, scratch);
+    let (r, ra) = build_rec(rprims, rfirst, out, c.rb, c.rcb, depth + 1, scratch);
+    out[at] = l;
+    out[at + 1] = r;
+    let node = BinNode::new(&bounds, at as u32, at as u32 + 1);
+    (node, inner_acc(&bounds, depth, la, ra))
+}
+
+/// Builds the subtree over `prims` on two tasks per node while it holds more than
+/// [`PAR_SUBTREE`] primitives, and returns its root node. The nodes below the root go to
+/// `nodes`: each smaller subtree is built by [`build_rec`] into `local` (a task's scratch) and
+/// then appended to `nodes` in one piece, so `nodes` only ever holds nodes of the tree (no
+/// slots reserved for the `2n - 1` nodes a subtree might have).
+#[allow(clippy::too_many_arguments)]
+fn build_par(
+    prims: &mut [PrimRef],
+    first: u32,
+    nodes: &Mutex<Vec<BinNode>>,
+    local: &mut Vec<BinNode>,
+    bounds: Bounds4,
+    cbounds: Bounds4,
+    depth: usize,
+    scratch: &mut Bins,
+) -> (BinNode, Acc) {
+    let n = prims.len();
+    if n <= PAR_SUBTREE {
+        local.clear();
+        let (root, acc) = build_rec(prims, first, local, bounds, cbounds, depth, scratch);
+        let mut all = nodes.lock().expect("no build task panicked");
+        let base = all.len() as u32;
+        all.extend(local.iter().map(|nd| nd.moved(base)));
+        return (root.moved(base), acc);
+    }
+    let Some(c) = decide(prims, &bounds, &cbounds, scratch) else {
+        return leaf(&bounds, first, n, depth);
+    };
+    let at = {
+        let mut all = nodes.lock().expect("no build task panicked");
+        all.extend([BinNode::UNUSED; 2]);
+        all.len() - 2
+    };
+    let (lprims, rprims) = prims.split_at_mut(c.mid);
+    let rfirst = first + c.mid as u32;
+    let ((l, la), (r, ra)) = rayon::join(
+        || build_par(lprims, first, nodes, local, c.lb, c.lcb, depth + 1, scratch),
+        || {
+            let mut own = [[EMPTY_BIN; BINS]; 3];
+            let mut own_local = Vec::with_capacity(2 * PAR_SUBTREE);
+            build_par(
+                rprims,
+                rfirst,
+                nodes,
+                &mut own_local,
+                c.rb,
+                c.rcb,
+                depth + 1,
+                &mut own,
+            )
+        },
+    );
+    let mut all = nodes.lock().expect("no build task panicked");
+    all[at] = l;
+    all[at + 1] = r;
+    let node = BinNode::new(&bounds, at as u32, at as u32 + 1);
+    (node, inner_acc(&bounds, depth, la, ra))
 }
 
 /// The triangle boxes of `mesh` as `PrimRef`s, in index order.
@@ -564,18 +675,28 @@ impl BinaryBvh {
             || (Bounds4::EMPTY, Bounds4::EMPTY),
             |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
         );
-        let mut nodes = vec![BinNode::UNUSED; 2 * n - 1];
+        // Slot 0 is kept for the root. Typical trees have about 2n / 3 nodes (leaves of about 3
+        // triangles); capacity that is never written is never touched, and the spare capacity
+        // is given back below.
+        let nodes = Mutex::new(Vec::with_capacity(n));
+        nodes.lock().expect("not shared yet").push(BinNode::UNUSED);
         let mut scratch = [[EMPTY_BIN; BINS]; 3];
-        let acc = build_rec(
+        let mut local = Vec::with_capacity(2 * PAR_SUBTREE.min(n));
+        let (root, acc) = build_par(
             &mut prims,
             0,
-            &mut nodes,
-            0,
+            &nodes,
+            &mut local,
             bounds,
             cbounds,
             0,
             &mut scratch,
         );
+        drop(local);
+        let mut nodes = nodes.into_inner().expect("no build task panicked");
+        nodes[0] = root;
+        nodes.shrink_to_fit();
+        debug_assert_eq!(nodes.len(), acc.nodes);
         let root_area = bounds.half_area();
         // A flat (zero-area) root: fall back to counts, so the cost stays finite.
         let sah_cost = if root_area > 0.0 {

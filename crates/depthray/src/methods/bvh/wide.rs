@@ -85,30 +85,29 @@ const EMPTY_NODE: WideNode = WideNode {
 impl Bvh {
     /// Builds the binary tree (binned SAH, both cores) and flattens it.
     pub fn build(mesh: &Mesh) -> Bvh {
-        let bin = BinaryBvh::build(mesh);
-        Bvh::from_binary(mesh, &bin)
+        Bvh::from_binary(mesh, BinaryBvh::build(mesh))
     }
 
-    /// Flattens a binary tree into wide nodes.
-    pub fn from_binary(mesh: &Mesh, bin: &BinaryBvh) -> Bvh {
+    /// Flattens a binary tree into wide nodes, consuming it.
+    ///
+    /// Peak memory is the point (a 10M-triangle mesh): each part of the binary tree is freed
+    /// as soon as what replaces it exists. The primitives (32 bytes each) shrink to their
+    /// triangle indices in leaf order (4 bytes) before anything else is made, the binary nodes
+    /// are freed once the wide ones exist, and the leaf triangles (40 bytes each) are made
+    /// last, so the largest part never coexists with the binary tree.
+    pub fn from_binary(mesh: &Mesh, bin: BinaryBvh) -> Bvh {
         use rayon::prelude::*;
-        let tris: Vec<LeafTri> = bin
-            .prims
-            .par_iter()
-            .map(|p| {
-                let i = p.index();
-                let c = mesh.corners(i as usize);
-                let mut q = [0.0; 9];
-                for (k, v) in c.iter().enumerate() {
-                    q[3 * k..3 * k + 3].copy_from_slice(&v.to_array());
-                }
-                LeafTri { p: q, index: i }
-            })
-            .collect();
-        let mut nodes = Vec::with_capacity(bin.stats.nodes / (WIDTH - 1) + 1);
+        let BinaryBvh {
+            nodes: bin_nodes,
+            prims,
+            stats,
+        } = bin;
+        let order: Vec<u32> = prims.par_iter().map(|p| p.index()).collect();
+        drop(prims);
+        let mut nodes = Vec::with_capacity(stats.nodes / (WIDTH - 1) + 1);
         let mut wide_depth = 0;
-        if !bin.nodes.is_empty() {
-            let root = &bin.nodes[0];
+        if !bin_nodes.is_empty() {
+            let root = &bin_nodes[0];
             if root.is_leaf() {
                 // A wide node needs children: the root gets one leaf child.
                 let mut n = EMPTY_NODE;
@@ -118,13 +117,26 @@ impl Bvh {
                 nodes.push(n);
                 wide_depth = 1;
             } else {
-                wide_depth = flatten(&bin.nodes, 0, &mut nodes, 1);
+                wide_depth = flatten(&bin_nodes, 0, &mut nodes, 1);
             }
         }
+        drop(bin_nodes);
+        nodes.shrink_to_fit();
+        let tris: Vec<LeafTri> = order
+            .par_iter()
+            .map(|&i| {
+                let c = mesh.corners(i as usize);
+                let mut q = [0.0; 9];
+                for (k, v) in c.iter().enumerate() {
+                    q[3 * k..3 * k + 3].copy_from_slice(&v.to_array());
+                }
+                LeafTri { p: q, index: i }
+            })
+            .collect();
         Bvh {
             nodes,
             tris,
-            stats: bin.stats,
+            stats,
             wide_depth,
         }
     }
