@@ -7,7 +7,7 @@
 //! | `enhanced-fast` | [`enhanced_fast`] | its idea with the scan bounded from below |
 //! | `zbuffer-naive` | [`zbuffer_naive`] | the paper's Algorithm 3: leaves holes |
 //! | `raster` | [`raster`] | exact rasterizer: fixed point, top-left rule, tiles in parallel |
-//! | `bvh` | [`bvh`] | binned-SAH BVH, 4-wide SIMD nodes, 4x4 ray packets; built once per mesh |
+//! | `bvh` | [`bvh`] | binned-SAH BVH, 8-wide SIMD nodes, 4x4 ray packets; built once per mesh |
 //!
 //! Every ray-based method gets its rays from [`Camera::ray`] and tests them with the shared
 //! [`crate::intersect::PreparedRay::intersect`] under the shared tie rule, so their images are

@@ -1,4 +1,4 @@
-//! `bvh`: a binned-SAH BVH built once per mesh, flattened to 4-wide SIMD nodes, traversed by
+//! `bvh`: a binned-SAH BVH built once per mesh, flattened to 8-wide SIMD nodes, traversed by
 //! 4x4 packets of primary rays; exact (the same image as `naive`, bit for bit).
 
 mod build;

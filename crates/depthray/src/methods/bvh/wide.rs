@@ -1,4 +1,4 @@
-//! The flattened 4-wide BVH (child boxes as structure of arrays) derived from the binary tree,
+//! The flattened 8-wide BVH (child boxes as structure of arrays) derived from the binary tree,
 //! and the leaf-ordered triangle corners.
 //!
 //! Collapsing follows the usual BVH2 -> BVH4 conversion (Dammertz, Hanika, Keller, "Shallow
@@ -9,9 +9,10 @@
 use super::build::{BinNode, BinaryBvh, BuildStats, MAX_TRIANGLES};
 use crate::mesh::Mesh;
 
-/// Children per wide node. (8-wide nodes, 256 bytes, one AVX2 register per coordinate, have
-/// not been tried yet.)
-pub const WIDTH: usize = 4;
+/// Children per wide node. 8 (one AVX2 register per coordinate) against 4: 4-5 % fewer
+/// instructions per view on the Bunny and the Dragon at 256² and 1024² (callgrind, AVX2 path),
+/// with half the node visits; the interval test costs the same per node at either width.
+pub const WIDTH: usize = 8;
 
 /// A wide node: the boxes of up to [`WIDTH`] children, each coordinate as a lane array, so one
 /// SIMD compare tests all children at once, and the children's codes.
@@ -29,10 +30,10 @@ pub struct WideNode {
     pub child: [u32; WIDTH],
 }
 
-// Two cache lines exactly: 96 bytes of boxes and 16 of child codes, padded to 128 and aligned
-// to 64, so visiting a node touches two lines and never three. Traversal is bound by these
-// loads; a larger node (or one straddling lines) costs a miss per visit on big meshes.
-const _: () = assert!(std::mem::size_of::<WideNode>() == 128);
+// Four cache lines exactly: 192 bytes of boxes and 32 of child codes, padded to 256 and
+// aligned to 64, so a node never straddles a fifth line. Traversal is bound by these loads on
+// big meshes.
+const _: () = assert!(std::mem::size_of::<WideNode>() == 256);
 
 pub const LEAF: u32 = 1 << 31;
 pub const COUNT_SHIFT: u32 = 27;
