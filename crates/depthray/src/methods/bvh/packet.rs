@@ -33,6 +33,10 @@ pub type F = [f32; LANES];
 /// against it. The cost is invisible (boxes grow by 0.006 % of the ray distance).
 pub const BOX_SLACK: f32 = 1.0 + 1.0 / 16384.0;
 
+/// See [`Packet::loose`]. A first guess, not tuned: a 4x4 packet of a 40° view at 1024² has
+/// inverse directions within a few percent of each other unless a component is near zero.
+pub const LOOSE_RATIO: f32 = 1.5;
+
 /// The packet's rays along one axis, as intervals: what the interval-arithmetic box test uses.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct IaAxis {
@@ -71,6 +75,10 @@ pub struct Packet {
     pub uniform: Option<[usize; 3]>,
     /// Whether `k`, `s`, `ok` and `uniform` are set ([`Packet::frame`]).
     pub framed: bool,
+    /// Some axis has directions of both signs, or inverse directions whose magnitudes differ by
+    /// more than [`LOOSE_RATIO`]: the interval test is weak for this packet, so traversal tests
+    /// inner children per ray too.
+    pub loose: bool,
     pub ia: [IaAxis; 3],
 }
 
@@ -129,6 +137,7 @@ impl Packet {
             ok: [[0.0; LANES]; 3],
             uniform: None,
             framed: false,
+            loose: false,
             ia: [IaAxis::default(); 3],
         }
     }
@@ -145,6 +154,7 @@ impl Packet {
         self.framed = false;
         let first = active.trailing_zeros() as usize;
         let full = active == u32::MAX >> (32 - LANES);
+        self.loose = false;
         for a in 0..3 {
             if !full {
                 let (of, df) = (self.o[a][first], self.d[a][first]);
@@ -169,11 +179,14 @@ impl Packet {
             } else {
                 (reduce(o, fmin), reduce(o, fmax))
             };
+            let (i_lo, i_hi) = (reduce(inv, fmin), reduce(inv, fmax));
+            let (m_lo, m_hi) = (i_lo.abs().min(i_hi.abs()), i_lo.abs().max(i_hi.abs()));
+            self.loose |= !(neg || pos) || m_hi > LOOSE_RATIO * m_lo;
             self.ia[a] = IaAxis {
                 o_lo,
                 o_hi,
-                i_lo: reduce(inv, fmin),
-                i_hi: reduce(inv, fmax),
+                i_lo,
+                i_hi,
                 neg,
                 free: !(neg || pos),
                 infinite,

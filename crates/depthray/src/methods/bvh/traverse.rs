@@ -14,8 +14,8 @@
 //! the camera's column and row terms ([`RayGrid`], bit-identical to `Camera::ray`), one packet
 //! is reused in place, the watertight frame is computed at the packet's first leaf only, and
 //! interior packets of a `z`-depth image copy their results out row by row. Together with
-//! testing per ray only at leaves (below) these cut the instructions of a Bunny 1024² view by
-//! 39 % and of a Dragon one by 28 % (callgrind, AVX2 path).
+//! fewer per-ray box tests (see [`trace_packet`]) these cut the instructions of a Bunny 1024²
+//! view by 39 % and of a Dragon one by 28 % (callgrind, AVX2 path).
 //!
 //! Exactness (same image as `naive` bit for bit): every triangle test is the shared watertight
 //! test (the lane kernel repeats its operations; lanes needing the f64 fallback call it), the
@@ -80,10 +80,16 @@ struct Best {
 ///
 /// Masked packet traversal: the interval test culls children for the whole packet (cheap, one
 /// test for all children); each surviving leaf child is then tested per ray, and only the rays
-/// that enter it test its triangles. Measured alternatives (instructions per view, callgrind):
-/// - a per-ray test of every child, inner ones too: 15-18 % more at 1024² (Bunny, Dragon),
-///   because there the packet is narrow and the interval test already culls almost as well
-///   (6.41 against 6.44 node visits per packet on the Bunny), 5 % less at Dragon 256²;
+/// that enter it test its triangles. Inner children are tested per ray only in a loose packet
+/// ([`Packet::loose`]: a direction component changes sign, or its magnitude varies by more than
+/// [`super::packet::LOOSE_RATIO`], across the packet), where the interval of inverse directions
+/// is wide and the interval test culls badly. Measured alternatives (instructions per view,
+/// callgrind, AVX2 path, the four `fibonacci:4` views at 1024²):
+/// - a per-ray test of every child, inner ones too: 14 % more on the Bunny, and 5-11 % more on
+///   three Dragon views, where the narrow packet's interval test culls as well;
+/// - per-ray tests at leaves only: about the same as the chosen rule on most views, but 1.9
+///   times the work on a Dragon view seen nearly along a coordinate axis (1,112M against 583M
+///   instructions), where loose packets are common;
 /// - no per-ray test at all: nodes per ray at Dragon 256² (30 triangles per pixel) go from 6.5
 ///   to 59 and triangles from 2.0 to 97, 1.7 times the work, because the packet's frustum
 ///   overlaps many leaves that none of its rays enters.
@@ -166,8 +172,8 @@ fn trace_packet<const STATS: bool>(
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
             mask &= mask - 1;
-            // Per-ray box tests for leaves only: see the module docs.
-            let rays = if leaf_of(node.child[lane]).is_some() {
+            // Per-ray box tests for leaves, and for inner nodes in loose packets: see above.
+            let rays = if pk.loose || leaf_of(node.child[lane]).is_some() {
                 pk.ray_box(node, lane, &best.t) & e.mask
             } else {
                 e.mask
