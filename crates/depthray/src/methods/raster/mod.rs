@@ -52,6 +52,7 @@
 pub mod clip;
 pub mod frame;
 pub mod render;
+pub mod resolve;
 pub mod setup;
 pub mod tile;
 

@@ -1,5 +1,6 @@
-//! The `raster` renderer: setup, tiles in parallel, and the resolve that writes depth from the
-//! shared ray–triangle test.
+//! The `raster` renderer: setup, then tiles in parallel, each rasterized into a z-buffer
+//! that stays in L1 and resolved at once: the depth written is that of the shared ray–triangle
+//! test of the winner.
 
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -7,13 +8,13 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::frame::Frame;
+use super::resolve::{resolve_tile_body, ImageOut, Rays, Resolve};
 use super::setup::{setup_chunk, transform_vertices, Bins, Setup, Tiling, Vertices, TILE};
-use super::tile::{raster, CountSink, Sink, TileRect, ZSink};
+use super::tile::{raster, CountSink, Sink, TileRect, ZSink, SLACK};
 use crate::camera::Camera;
 use crate::image::DepthImage;
-use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::{BoundingSphere, Mesh};
-use crate::methods::{depth_value, Method, RenderOptions, Rendered, Renderer};
+use crate::methods::{Method, RenderOptions, Rendered, Renderer};
 use crate::stats::Stats;
 
 /// Triangles per setup chunk (a rayon task; each chunk bins its own survivors).
@@ -36,8 +37,7 @@ struct Scratch {
     verts: Vertices,
     bins: Vec<Bins>,
     tmp: Vec<Vec<Setup>>,
-    key: Vec<f64>,
-    id: Vec<u32>,
+    rays: Rays,
 }
 
 /// One view, set up and binned.
@@ -123,6 +123,28 @@ impl Raster {
     }
 }
 
+/// One thread's tile z-buffer, and the resolve's list of covered pixels.
+struct TileBuf {
+    key: Vec<f64>,
+    id: Vec<u32>,
+    list: Vec<u16>,
+}
+
+impl TileBuf {
+    fn new() -> TileBuf {
+        TileBuf {
+            key: vec![f64::INFINITY; TILE * TILE + SLACK],
+            id: vec![u32::MAX; TILE * TILE + SLACK],
+            list: vec![0; TILE * TILE],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.key.fill(f64::INFINITY);
+        self.id.fill(u32::MAX);
+    }
+}
+
 impl Prepared<'_> {
     fn rect(&self, t: usize) -> TileRect {
         let tl = TILE;
@@ -135,7 +157,7 @@ impl Prepared<'_> {
         }
     }
 
-    /// Every triangle binned to tile `t`, chunk by chunk (triangle order).
+    /// Every triangle binned to tile `t`, chunk by chunk.
     #[inline(always)]
     fn raster_tile<S: Sink>(&self, t: usize, stride: u32, sink: &mut S) {
         let r = self.rect(t);
@@ -158,11 +180,39 @@ impl Prepared<'_> {
     }
 }
 
+/// Tile `t`: the z-buffer pass, then the resolve into the image. Returns the number of
+/// covered pixels.
+fn render_tile(p: &Prepared, t: usize, stride: u32, res: &Resolve, buf: &mut TileBuf) -> u64 {
+    buf.clear();
+    raster_tile_z(p, t, stride, &mut buf.key, &mut buf.id);
+    let r = p.rect(t);
+    let (u0, u1, v0, v1) = (r.u0 as usize, r.u1 as usize, r.v0 as usize, r.v1 as usize);
+    resolve_tile(res, u0, u1, v0, v1, &buf.key, &buf.id, &mut buf.list)
+}
+
 crate::simd_dispatch! {
     /// The z-buffer pass over one tile, compiled per SIMD level (integer and f64 operations
-    /// only, no FMA contraction: every level gives the same keys and ids).
+    /// only, no FMA contraction: every level gives the same keys and ids). A function of its
+    /// own, on slices: given the `Vec`s of a [`TileBuf`], LLVM left its lanes scalar.
     fn raster_tile_z(p: &Prepared, t: usize, stride: u32, key: &mut [f64], id: &mut [u32]) -> () {
         p.raster_tile(t, stride, &mut ZSink { key, id })
+    }
+}
+
+crate::simd_dispatch! {
+    /// [`resolve_tile_body`], compiled per SIMD level (f32 and f64 operations only, no FMA
+    /// contraction: every level gives the same depths).
+    fn resolve_tile(
+        res: &Resolve,
+        u0: usize,
+        u1: usize,
+        v0: usize,
+        v1: usize,
+        key: &[f64],
+        id: &[u32],
+        list: &mut [u16]
+    ) -> u64 {
+        resolve_tile_body(res, u0, u1, v0, v1, key, id, list)
     }
 }
 
@@ -179,63 +229,48 @@ impl Renderer for Raster {
             verts,
             bins,
             tmp,
-            key,
-            id,
+            rays,
         } = &mut sc;
         let p = self.prepare(camera, stride, verts, bins, tmp);
+        rays.fill(camera);
         let prepare_s = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let tt = TILE * TILE;
-        key.clear();
-        key.resize(p.tiling.count() * tt, f64::INFINITY);
-        id.clear();
-        id.resize(p.tiling.count() * tt, u32::MAX);
-        key.par_chunks_mut(tt)
-            .zip(id.par_chunks_mut(tt))
-            .enumerate()
-            .for_each(|(t, (key, id))| raster_tile_z(&p, t, stride, key, id));
-
-        // Resolve: the depth of the winner's ray test (bit-identical to the ray methods).
-        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
-        let w = camera.width as usize;
-        let covered: u64 = image
-            .depth
-            .par_chunks_mut(w)
-            .zip(image.triangle_id.par_chunks_mut(w))
-            .enumerate()
-            .filter(|(v, _)| v % stride as usize == 0)
-            .map(|(v, (depth_row, id_row))| {
-                let mut n = 0;
-                for tx in 0..p.tiling.tiles_x {
-                    let base = p.slot(tx * TILE, v);
-                    let (lo, hi) = (tx * TILE, ((tx + 1) * TILE).min(w));
-                    for u in lo..hi {
-                        let s = base + (u - lo);
-                        let tri = id[s];
-                        if tri == u32::MAX {
-                            continue;
-                        }
-                        let (uu, vv) = (u as u32, v as u32);
-                        let [p0, p1, p2] = self.mesh.corners(tri as usize);
-                        let ray = PreparedRay::new(&camera.ray(uu, vv));
-                        // If the 3D test misses the triangle the 2D test chose (a tie on its
-                        // edge), the interpolated depth stands in — unless it is not a usable
-                        // depth (coordinates near f32's range overflow it): then a miss.
-                        let t = ray.intersect(p0, p1, p2).or_else(|| {
-                            let z = p.frame.z_of_key(key[s]) as f32;
-                            (z.is_finite() && z > 0.0).then_some(z)
-                        });
-                        let Some(t) = t else { continue };
-                        n += 1;
-                        let hit = Hit { t, triangle: tri };
-                        depth_row[u] = depth_value(camera, opts.depth, uu, vv, &hit);
-                        id_row[u] = tri as i32;
-                    }
-                }
-                n
-            })
+        let (w, h) = (camera.width as usize, camera.height as usize);
+        // Every pixel is written by the tile pass (in parallel, so the first touch of the
+        // fresh pages is too): no fill beforehand.
+        let mut depth = Vec::<f32>::with_capacity(w * h);
+        let mut ids = Vec::<i32>::with_capacity(w * h);
+        let out = ImageOut {
+            depth: depth.as_mut_ptr(),
+            id: ids.as_mut_ptr(),
+            width: w,
+            height: h,
+        };
+        let res = Resolve {
+            frame: &p.frame,
+            mesh: &self.mesh,
+            rays,
+            depth: opts.depth,
+            out: &out,
+        };
+        let covered: u64 = (0..p.tiling.count())
+            .into_par_iter()
+            .map_init(TileBuf::new, |buf, t| render_tile(&p, t, stride, &res, buf))
             .sum();
+        // SAFETY: the tiles cover the image, and `resolve_tile` writes every pixel of its
+        // tile (`Tiling` has at least `w / TILE` by `h / TILE` tiles, rounded up).
+        unsafe {
+            depth.set_len(w * h);
+            ids.set_len(w * h);
+        }
+        let image = DepthImage {
+            width: camera.width,
+            height: camera.height,
+            kind: opts.depth,
+            depth,
+            triangle_id: ids,
+        };
         self.give_scratch(sc);
         let trace_s = t1.elapsed().as_secs_f64();
         let stats = Stats {

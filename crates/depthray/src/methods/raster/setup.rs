@@ -9,32 +9,20 @@ use crate::camera::{Pose, Projection};
 use crate::geom::{DVec3, Vec3};
 use crate::mesh::Mesh;
 
-/// `xy[i][0]` of a vertex outside some clipping plane: its triangles take the clipped path.
-/// (A snapped coordinate is below 2^30 in magnitude, so it never equals this.)
+/// `x` of a vertex outside some clipping plane: its triangles take the clipped path. (A
+/// snapped coordinate is below 2^30 in magnitude, so it never equals this.)
 pub const CLIPPED: i32 = i32::MIN;
 
-/// Every vertex of the mesh in the fixed-point frame.
+/// Every vertex of the mesh in the fixed-point frame, computed once per view: the snapped
+/// position, `[CLIPPED, _]` for a vertex outside some clipping plane, and the depth key (see
+/// [`Frame::snap`]; unspecified for clipped vertices). Two arrays: the box pass, which sees
+/// every triangle, reads positions only (8 bytes a corner; a 16-byte record with the key
+/// doubled the lines it touches, most triangles being culled there at 256²).
 #[derive(Default)]
 pub struct Vertices {
-    /// Snapped screen position, or `[CLIPPED, 0]`.
     pub xy: Vec<[i32; 2]>,
-    /// Depth key (see [`Frame::snap`]); unspecified for clipped vertices.
     pub key: Vec<f64>,
-    /// The pixel centres around the vertex, for the early reject of [`setup_chunk`]:
-    /// `[cu, fu, cv, fv]`, the first column (row) whose centre is at or right of (below) the
-    /// vertex and the last at or left of (above) it, clamped to `[-1, W]` (`[-1, H]`). A
-    /// triangle's box holds a centre iff `max(min cu, 0) <= min(max fu, W - 1)` and the same
-    /// in v: the first and last centre of [`setup`] are monotone in the corner coordinate,
-    /// so their min and max over the corners are attained at the box's corners. Clipped
-    /// vertices, and every vertex of images wider or higher than [`MAX_CELL`], get
-    /// [`ANY_CELL`], which never rejects.
-    pub cell: Vec<[i16; 4]>,
 }
-
-/// Largest image side the `i16` cells of [`Vertices::cell`] serve.
-pub const MAX_CELL: u32 = i16::MAX as u32 - 1;
-/// A cell that never rejects a triangle.
-pub const ANY_CELL: [i16; 4] = [i16::MIN, i16::MAX, i16::MIN, i16::MAX];
 
 /// A camera-space vertex, computed the same way on both paths (bit-identical inputs to
 /// [`Frame::snap`]).
@@ -49,15 +37,12 @@ const VERTEX_LANES: usize = 8;
 
 /// Fills `v` (its buffers reused across views) with every vertex of `positions`.
 pub fn transform_vertices(frame: &Frame, pose: &Pose, positions: &[[f32; 3]], v: &mut Vertices) {
-    let Vertices { xy, key, cell } = v;
-    xy.resize(positions.len(), [0; 2]);
-    key.resize(positions.len(), 0.0);
-    cell.resize(positions.len(), ANY_CELL);
-    xy.par_chunks_mut(VERTEX_CHUNK)
-        .zip(key.par_chunks_mut(VERTEX_CHUNK))
-        .zip(cell.par_chunks_mut(VERTEX_CHUNK))
+    v.xy.resize(positions.len(), [0; 2]);
+    v.key.resize(positions.len(), 0.0);
+    v.xy.par_chunks_mut(VERTEX_CHUNK)
+        .zip(v.key.par_chunks_mut(VERTEX_CHUNK))
         .zip(positions.par_chunks(VERTEX_CHUNK))
-        .for_each(|(((xy, key), cell), pos)| transform_chunk(frame, pose, pos, xy, key, cell));
+        .for_each(|((xy, key), pos)| transform_chunk(frame, pose, pos, xy, key));
 }
 
 crate::simd_dispatch! {
@@ -69,12 +54,11 @@ crate::simd_dispatch! {
         pose: &Pose,
         pos: &[[f32; 3]],
         xy: &mut [[i32; 2]],
-        key: &mut [f64],
-        cell: &mut [[i16; 4]]
+        key: &mut [f64]
     ) -> () {
         match frame.projection {
-            Projection::Perspective => transform_lanes::<true>(frame, pose, pos, xy, key, cell),
-            Projection::Orthographic => transform_lanes::<false>(frame, pose, pos, xy, key, cell),
+            Projection::Perspective => transform_lanes::<true>(frame, pose, pos, xy, key),
+            Projection::Orthographic => transform_lanes::<false>(frame, pose, pos, xy, key),
         }
     }
 }
@@ -84,18 +68,25 @@ fn transform_lanes<const PERSPECTIVE: bool>(
     frame: &Frame,
     pose: &Pose,
     pos: &[[f32; 3]],
-    xy: &mut [[i32; 2]],
-    key: &mut [f64],
-    cell: &mut [[i16; 4]],
+    out_xy: &mut [[i32; 2]],
+    out_key: &mut [f64],
 ) {
     const L: usize = VERTEX_LANES;
     let n = pos.len();
-    let cells = frame.width <= MAX_CELL && frame.height <= MAX_CELL;
-    let (w, h) = (frame.width as i64, frame.height as i64);
-    let (s, half, one) = (frame.sub_bits, frame.one / 2, frame.one as f64);
+    let one = frame.one as f64;
     let (ox, oy) = (frame.ox as f64, frame.oy as f64);
     let (c0, ax, ay, az) = (pose.center, pose.x_axis, pose.y_axis, pose.z_axis);
     let pl = frame.planes;
+    // `Frame::inside` with the planes' zero coefficients dropped: `q0*x + q1*y + q2*z + q3`
+    // with, say, q1 = q3 = 0 is `q0*x + q2*z` bit for bit up to the sign of a zero, which
+    // `>= 0` does not see (the coordinates are finite). The planes are those of
+    // `Frame::new`: near, then right, left, bottom, top.
+    debug_assert!(if PERSPECTIVE {
+        pl[0][..3] == [0.0, 0.0, 1.0] && pl[1..].iter().all(|q| q[3] == 0.0)
+    } else {
+        pl[0] == [0.0, 0.0, 1.0, 0.0] && pl[1..].iter().all(|q| q[2] == 0.0)
+    });
+    debug_assert!(pl[1][1] == 0.0 && pl[2][1] == 0.0 && pl[3][0] == 0.0 && pl[4][0] == 0.0);
     let mut i = 0;
     while i < n {
         let m = L.min(n - i);
@@ -106,18 +97,26 @@ fn transform_lanes<const PERSPECTIVE: bool>(
         }
         let mut oxy = [[0i32; 2]; L];
         let mut okey = [0.0f64; L];
-        let mut ocell = [ANY_CELL; L];
         for l in 0..L {
             // `Pose::camera_from_world`: d = p - center, then dots with the axes.
             let d = [p[l][0] - c0.x, p[l][1] - c0.y, p[l][2] - c0.z];
             let x = d[0] * ax.x + d[1] * ax.y + d[2] * ax.z;
             let y = d[0] * ay.x + d[1] * ay.y + d[2] * ay.z;
             let z = d[0] * az.x + d[1] * az.y + d[2] * az.z;
-            // `Frame::inside`, without short-circuit.
-            let mut inside = true;
-            for q in &pl {
-                inside &= q[0] * x + q[1] * y + q[2] * z + q[3] >= 0.0;
-            }
+            // `Frame::inside`.
+            let inside = if PERSPECTIVE {
+                (z + pl[0][3] >= 0.0)
+                    & (pl[1][0] * x + pl[1][2] * z >= 0.0)
+                    & (pl[2][0] * x + pl[2][2] * z >= 0.0)
+                    & (pl[3][1] * y + pl[3][2] * z >= 0.0)
+                    & (pl[4][1] * y + pl[4][2] * z >= 0.0)
+            } else {
+                (z >= 0.0)
+                    & (pl[1][0] * x + pl[1][3] >= 0.0)
+                    & (pl[2][0] * x + pl[2][3] >= 0.0)
+                    & (pl[3][1] * y + pl[3][3] >= 0.0)
+                    & (pl[4][1] * y + pl[4][3] >= 0.0)
+            };
             // `Frame::snap`.
             let (xs, ys, k) = if PERSPECTIVE {
                 let iz = 1.0 / z;
@@ -131,31 +130,25 @@ fn transform_lanes<const PERSPECTIVE: bool>(
             };
             let sx = round_ne((xs - ox) * one) as i32;
             let sy = round_ne((ys - oy) * one) as i32;
-            let (xi, yi) = (sx as i64, sy as i64);
-            let cu = (frame.ox - ((half - xi) >> s)).clamp(-1, w);
-            let fu = (frame.ox + ((xi - half) >> s)).clamp(-1, w);
-            let cv = (frame.oy - ((half - yi) >> s)).clamp(-1, h);
-            let fv = (frame.oy + ((yi - half) >> s)).clamp(-1, h);
-            oxy[l] = if inside { [sx, sy] } else { [CLIPPED, 0] };
+            oxy[l] = [if inside { sx } else { CLIPPED }, sy];
             okey[l] = k;
-            ocell[l] = if inside && cells {
-                [cu as i16, fu as i16, cv as i16, fv as i16]
-            } else {
-                ANY_CELL
-            };
         }
-        xy[i..i + m].copy_from_slice(&oxy[..m]);
-        key[i..i + m].copy_from_slice(&okey[..m]);
-        cell[i..i + m].copy_from_slice(&ocell[..m]);
+        if m == L {
+            // Constant lengths: vector stores, not `memcpy` calls.
+            out_xy[i..i + L].copy_from_slice(&oxy);
+            out_key[i..i + L].copy_from_slice(&okey);
+        } else {
+            out_xy[i..i + m].copy_from_slice(&oxy[..m]);
+            out_key[i..i + m].copy_from_slice(&okey[..m]);
+        }
         i += m;
     }
 }
 
 /// A triangle ready to rasterize: at least one pixel centre lies in its bounding box.
-/// 64 bytes, one cache line: the raster pass streams these, and the setup pass writes one per
-/// surviving triangle (most of the Dragon's at 1024²). Dead end: clamping interpolated keys to
-/// the corner range cost 16 more bytes per setup and changed nothing measurable (at a covered
-/// centre the f64 plane is a convex combination up to ~1e-9 of the key range, even for
+/// 64 bytes, one cache line: the raster pass streams these. Dead end: clamping interpolated
+/// keys to the corner range cost 16 more bytes per setup and changed nothing measurable (at a
+/// covered centre the f64 plane is a convex combination up to ~1e-9 of the key range, even for
 /// slivers of snapped area 2^-33 px²).
 #[derive(Clone, Copy, Debug)]
 pub struct Setup {
@@ -173,6 +166,26 @@ pub struct Setup {
     pub v1: u16,
     /// Triangle index in the mesh.
     pub index: u32,
+}
+
+/// The box of pixel centres `[u0, u1] x [v0, v1]` (inclusive, clamped to the image) of the
+/// fixed-point bounding box `[xmin, xmax] x [ymin, ymax]`; empty when `u0 > u1` or `v0 > v1`.
+/// First and last centre in [min, max]: ceil and floor of (X - half) / one, by shifts. In
+/// `i32`, exact for coordinates below 2^30 (wrapping only for the unused result of a clipped
+/// corner).
+#[inline(always)]
+fn centre_box(frame: &Frame, xmin: i32, xmax: i32, ymin: i32, ymax: i32) -> [i32; 4] {
+    let s = frame.sub_bits;
+    let half = (frame.one / 2) as i32;
+    let (ox, oy) = (frame.ox as i32, frame.oy as i32);
+    [
+        ox.wrapping_sub(half.wrapping_sub(xmin) >> s).max(0),
+        ox.wrapping_add(xmax.wrapping_sub(half) >> s)
+            .min(frame.width as i32 - 1),
+        oy.wrapping_sub(half.wrapping_sub(ymin) >> s).max(0),
+        oy.wrapping_add(ymax.wrapping_sub(half) >> s)
+            .min(frame.height as i32 - 1),
+    ]
 }
 
 /// Sets up a triangle, or `None` when its bounding box holds no sampled pixel centre (the
@@ -201,35 +214,53 @@ pub fn setup_shape(
     index: u32,
     stride: u32,
 ) -> Option<(Setup, [f64; 3])> {
-    let s = frame.sub_bits;
-    let half = frame.one / 2;
-    let xs = xy.map(|p| p[0] as i64);
-    let ys = xy.map(|p| p[1] as i64);
-    let (xmin, xmax) = (xs[0].min(xs[1]).min(xs[2]), xs[0].max(xs[1]).max(xs[2]));
-    let (ymin, ymax) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
-    // First and last centre in [min, max]: ceil and floor of (X - half) / one, by shifts.
-    let u0 = (frame.ox - ((half - xmin) >> s)).max(0);
-    let u1 = (frame.ox + ((xmax - half) >> s)).min(frame.width as i64 - 1);
-    let v0 = (frame.oy - ((half - ymin) >> s)).max(0);
-    let v1 = (frame.oy + ((ymax - half) >> s)).min(frame.height as i64 - 1);
-    if u0 > u1 || v0 > v1 {
+    let xs = xy.map(|p| p[0]);
+    let ys = xy.map(|p| p[1]);
+    let b = centre_box(
+        frame,
+        xs[0].min(xs[1]).min(xs[2]),
+        xs[0].max(xs[1]).max(xs[2]),
+        ys[0].min(ys[1]).min(ys[2]),
+        ys[0].max(ys[1]).max(ys[2]),
+    );
+    if b[0] > b[1] || b[2] > b[3] {
         return None;
     }
+    shape(xs, ys, key, b, index, stride)
+}
+
+/// [`setup_shape`] from a non-empty centre box `b` (from [`centre_box`]).
+#[inline(always)]
+fn shape(
+    xs: [i32; 3],
+    ys: [i32; 3],
+    key: [f64; 3],
+    b: [i32; 4],
+    index: u32,
+    stride: u32,
+) -> Option<(Setup, [f64; 3])> {
+    let [u0, u1, v0, v1] = b;
     // No sampled row (`row_stride`) in the box. The plane stays relative to the unrounded
     // v0, so keys do not depend on the stride.
-    if stride > 1 && (v0 + stride as i64 - 1) / stride as i64 * stride as i64 > v1 {
+    if stride > 1 && (v0 as u32).div_ceil(stride) * stride > v1 as u32 {
         return None;
     }
-    let area2 = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]);
+    let (x, y) = (xs.map(|c| c as i64), ys.map(|c| c as i64));
+    let area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
     if area2 == 0 {
         return None;
     }
-    let (mut x, mut y, mut k) = (xy.map(|p| p[0]), xy.map(|p| p[1]), key);
-    if area2 < 0 {
-        x.swap(1, 2);
-        y.swap(1, 2);
-        k.swap(1, 2);
-    }
+    // Corners 1 and 2 swapped when the area is negative, by selects: the orientation of a
+    // mesh's triangles in a view is as good as random, a branch on it mispredicted half the
+    // time.
+    let neg = area2 < 0;
+    let pick = |v: [i32; 3]| {
+        let (v1, v2) = (v[1], v[2]);
+        [v[0], if neg { v2 } else { v1 }, if neg { v1 } else { v2 }]
+    };
+    let (x, y) = (pick(xs), pick(ys));
+    let (k1, k2) = (key[1], key[2]);
+    let k = [key[0], if neg { k2 } else { k1 }, if neg { k1 } else { k2 }];
     Some((
         Setup {
             x,
@@ -246,13 +277,14 @@ pub fn setup_shape(
 }
 
 /// The depth plane of [`setup`] through the snapped corners, in pixels from the first centre.
+/// (Dividing by `one`, a power of two, is the exact multiplication by its inverse.)
 #[inline(always)]
 pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
     let (x, y) = (s.x, s.y);
-    let one = frame.one as f64;
+    let inv_one = 1.0 / frame.one as f64;
     let (sx, sy) = (frame.sample_x(s.u0 as i64), frame.sample_y(s.v0 as i64));
-    let dx = x.map(|c| (c as i64 - sx) as f64 / one);
-    let dy = y.map(|c| (c as i64 - sy) as f64 / one);
+    let dx = x.map(|c| (c as i64 - sx) as f64 * inv_one);
+    let dy = y.map(|c| (c as i64 - sy) as f64 * inv_one);
     let (ex1, ey1, ex2, ey2) = (dx[1] - dx[0], dy[1] - dy[0], dx[2] - dx[0], dy[2] - dy[0]);
     let det = ex1 * ey2 - ey1 * ex2;
     let (k1, k2) = (k[1] - k[0], k[2] - k[0]);
@@ -263,13 +295,14 @@ pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
 }
 
 /// The set-up triangles of one chunk of the mesh, binned: tile `t` rasterizes
-/// `setups[start[t]..start[t + 1]]`, in triangle order, then takes the fragments
+/// `setups[start[t]..start[t + 1]]`, then takes the fragments
 /// `frags[frag_start[t]..frag_start[t + 1]]`. A triangle overlapping several tiles is copied
 /// into each (most overlap one): the raster pass then streams through memory. A small
 /// triangle (box of at most [`SMALL_CENTRES`] centres in one tile, most of them on dense
 /// meshes) is rasterized in the setup pass instead, into fragments: 16 bytes per covered
-/// centre (usually none or one) rather than a 64-byte setup copied twice. The z-test is a
-/// minimum over (key, index) pairs, so the order of setups and fragments does not matter.
+/// centre (usually none or one) rather than a 64-byte setup. The z-test is a minimum over
+/// (key, index) pairs — a total order on the keys that can win (a NaN key never does) — so the
+/// order of setups and fragments does not matter.
 ///
 /// Dead end: binning indices into one `Vec<Setup>` instead of copies left the raster pass
 /// waiting on a cache miss per triangle (half its time, by `perf annotate`).
@@ -283,8 +316,6 @@ pub struct Bins {
     cursor: Vec<u32>,
     /// Fragments in triangle order before the counting sort (`local` holds tile and local).
     tmp_frags: Vec<Fragment>,
-    /// Survivor masks of the early reject, one per [`REJECT_LANES`] triangles.
-    mask: Vec<u16>,
 }
 
 /// A covered pixel centre of a small triangle, found in the setup pass.
@@ -297,13 +328,21 @@ pub struct Fragment {
     pub local: u32,
 }
 
+impl Fragment {
+    const ZERO: Fragment = Fragment {
+        key: 0.0,
+        index: 0,
+        local: 0,
+    };
+}
+
 /// Most pixel centres in the box of a triangle rasterized in the setup pass.
-pub const SMALL_CENTRES: u32 = 4;
+pub const SMALL_CENTRES: i32 = 4;
 /// `TILE * TILE == 1 << TILE_PIXEL_BITS`.
 pub const TILE_PIXEL_BITS: u32 = 10;
 const _: () = assert!(TILE * TILE == 1 << TILE_PIXEL_BITS);
-/// Triangles per block of the early reject (one `u16` survivor mask).
-const REJECT_LANES: usize = 16;
+/// Triangles per block of the box pass (lane arrays, one `u16` mask).
+const BOX_LANES: usize = 16;
 
 /// Tile side in pixels: a constant power of two, so tile arithmetic is shifts and masks (a
 /// run-time tile size put `div` instructions in the per-pixel resolve). A 32x32 tile's
@@ -329,63 +368,102 @@ impl Tiling {
     }
 }
 
-crate::simd_dispatch! {
-    /// The early reject of [`setup_chunk`] (see [`Vertices::cell`]), [`REJECT_LANES`]
-    /// triangles at a time: bit `l` of `mask[j]` is set when triangle `16 j + l` may hold a
-    /// pixel centre in its box (or has a clipped vertex).
-    fn reject_chunk(cell: &[[i16; 4]], tris: &[[u32; 3]], w: i32, h: i32, mask: &mut Vec<u16>) -> () {
-        const L: usize = REJECT_LANES;
-        mask.clear();
-        if cell.is_empty() {
-            mask.resize(tris.len().div_ceil(L), 0);
-            return;
-        }
-        // Indices clamped to the last vertex (a no-op on a valid mesh) so that the gathers
-        // carry no bounds checks and vectorise.
-        let last = cell.len() - 1;
-        let blocks = tris.chunks_exact(L);
-        let rest = blocks.remainder();
-        for block in blocks {
-            mask.push(reject_lanes(cell, last, block.try_into().unwrap(), w, h));
-        }
-        if !rest.is_empty() {
-            let mut block = [[0u32; 3]; L];
-            block[..rest.len()].copy_from_slice(rest);
-            mask.push(reject_lanes(cell, last, &block, w, h) & ((1u16 << rest.len()) - 1));
-        }
-    }
+/// Centre boxes of one block of [`BOX_LANES`] triangles (see [`centre_box`]).
+struct BoxBlock {
+    /// Bit `l`: triangle `l` has a clipped corner (its box is not computed).
+    clipped: u16,
+    /// Bit `l`: triangle `l` is unclipped and its box holds a pixel centre.
+    some: u16,
+    /// Bit `l`: moreover its box holds at most [`SMALL_CENTRES`] centres, in one tile.
+    small: u16,
+    u0: [i32; BOX_LANES],
+    u1: [i32; BOX_LANES],
+    v0: [i32; BOX_LANES],
+    v1: [i32; BOX_LANES],
 }
 
-/// One block of [`reject_chunk`]: the survivor mask of `block`.
+/// The centre boxes of `block`, as lane arrays (vectorised; indices clamped to the last
+/// vertex, a no-op on a valid mesh, so that the gathers carry no bounds checks). Dead end:
+/// the same per triangle, with the masks kept in the returned struct, stayed scalar and
+/// carried a store-to-load dependency from lane to lane.
 #[inline(always)]
-fn reject_lanes(
-    cell: &[[i16; 4]],
-    last: usize,
-    block: &[[u32; 3]; REJECT_LANES],
-    w: i32,
-    h: i32,
-) -> u16 {
-    const L: usize = REJECT_LANES;
-    let (mut lu, mut hu, mut lv, mut hv) = ([0i32; L], [0i32; L], [0i32; L], [0i32; L]);
+fn box_lanes(frame: &Frame, v: &[[i32; 2]], block: &[[u32; 3]; BOX_LANES]) -> BoxBlock {
+    const L: usize = BOX_LANES;
+    let last = v.len() - 1;
+    let mut x = [[0i32; L]; 3];
+    let mut y = [[0i32; L]; 3];
     for l in 0..L {
-        let c = block[l].map(|k| cell[(k as usize).min(last)]);
-        lu[l] = c[0][0].min(c[1][0]).min(c[2][0]) as i32;
-        hu[l] = c[0][1].max(c[1][1]).max(c[2][1]) as i32;
-        lv[l] = c[0][2].min(c[1][2]).min(c[2][2]) as i32;
-        hv[l] = c[0][3].max(c[1][3]).max(c[2][3]) as i32;
+        for c in 0..3 {
+            let p = v[(block[l][c] as usize).min(last)];
+            x[c][l] = p[0];
+            y[c][l] = p[1];
+        }
     }
-    let mut m = 0u16;
+    let mut out = BoxBlock {
+        clipped: 0,
+        some: 0,
+        small: 0,
+        u0: [0; L],
+        u1: [0; L],
+        v0: [0; L],
+        v1: [0; L],
+    };
+    let mut clipped = [false; L];
+    let mut some = [false; L];
+    let mut small = [false; L];
+    let tb = TILE.trailing_zeros();
     for l in 0..L {
-        let keep = (lu[l].max(0) <= hu[l].min(w - 1)) & (lv[l].max(0) <= hv[l].min(h - 1));
-        m |= (keep as u16) << l;
+        let xmin = x[0][l].min(x[1][l]).min(x[2][l]);
+        let [u0, u1, v0, v1] = centre_box(
+            frame,
+            xmin,
+            x[0][l].max(x[1][l]).max(x[2][l]),
+            y[0][l].min(y[1][l]).min(y[2][l]),
+            y[0][l].max(y[1][l]).max(y[2][l]),
+        );
+        // `CLIPPED` is `i32::MIN`, below every snapped coordinate.
+        clipped[l] = xmin == CLIPPED;
+        some[l] = (xmin != CLIPPED) & (u0 <= u1) & (v0 <= v1);
+        // (Sizes of non-empty boxes only: both factors are then positive.)
+        let centres = (u1 - u0 + 1).wrapping_mul(v1 - v0 + 1);
+        small[l] = some[l]
+            & (centres <= SMALL_CENTRES)
+            & ((u0 >> tb) == (u1 >> tb))
+            & ((v0 >> tb) == (v1 >> tb));
+        (out.u0[l], out.u1[l], out.v0[l], out.v1[l]) = (u0, u1, v0, v1);
     }
-    m
+    for l in 0..L {
+        out.clipped |= (clipped[l] as u16) << l;
+        out.some |= (some[l] as u16) << l;
+        out.small |= (small[l] as u16) << l;
+    }
+    out
 }
 
-/// Sets up and bins triangles `first..first + tris.len()` of `mesh` into `bins`, reusing its
-/// buffers (`tmp` holds the survivors in triangle order before the counting sort).
+crate::simd_dispatch! {
+    /// Sets up and bins triangles `first..first + tris.len()` of `mesh` into `bins`, reusing
+    /// its buffers (`tmp` holds the large survivors in triangle order before the counting
+    /// sort). Compiled per SIMD level (integer and f64 operations only, no FMA contraction:
+    /// every level gives the same setups and fragments).
+    pub fn setup_chunk(
+        frame: &Frame,
+        pose: &Pose,
+        mesh: &Mesh,
+        verts: &Vertices,
+        first: usize,
+        tris: &[[u32; 3]],
+        tiling: Tiling,
+        stride: u32,
+        bins: &mut Bins,
+        tmp: &mut Vec<Setup>
+    ) -> () {
+        setup_chunk_body(frame, pose, mesh, verts, first, tris, tiling, stride, bins, tmp)
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
-pub fn setup_chunk(
+#[inline(always)]
+fn setup_chunk_body(
     frame: &Frame,
     pose: &Pose,
     mesh: &Mesh,
@@ -398,96 +476,70 @@ pub fn setup_chunk(
     tmp: &mut Vec<Setup>,
 ) {
     tmp.clear();
-    bins.tmp_frags.clear();
-    let mut mask = std::mem::take(&mut bins.mask);
-    // The early reject pays when most triangles are sub-pixel (fewer pixels than
-    // triangles); otherwise most survive it and it only adds a pass of gathers (measured:
-    // Dragon at 1024² setup 1.5-2x slower with it, at 256² 20-30% faster).
-    if (frame.width as usize * frame.height as usize) < mesh.num_triangles() {
-        reject_chunk(
-            &verts.cell,
-            tris,
-            frame.width as i32,
-            frame.height as i32,
-            &mut mask,
-        );
-    } else {
-        mask.clear();
-        mask.resize(tris.len().div_ceil(REJECT_LANES), u16::MAX);
-        if tris.len() % REJECT_LANES != 0 {
-            *mask.last_mut().unwrap() = (1u16 << (tris.len() % REJECT_LANES)) - 1;
-        }
-    }
-    // A kept triangle (depth plane not yet set, `k` its keys in corner order): small ones
-    // become fragments at once, the plane computed only when a centre is covered (most
-    // survivors of the reject cover none); the others go to the bins.
-    let keep = |mut s: Setup, k: [f64; 3], tmp: &mut Vec<Setup>, frags: &mut Vec<Fragment>| {
-        let tl = TILE as u16;
-        let (tx, ty) = (s.u0 / tl, s.v0 / tl);
-        let centres = (s.u1 - s.u0 + 1) as u32 * (s.v1 - s.v0 + 1) as u32;
-        if centres <= SMALL_CENTRES && s.u1 / tl == tx && s.v1 / tl == ty {
-            // Edge functions evaluated at each centre directly, exactly the integers that
-            // `raster` reaches incrementally; keys in `raster`'s order of operations.
-            let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
-            let mut edge = [(0i64, 0i64, 0i64, 0i64, 0i64); 3];
-            for (k, e) in edge.iter_mut().enumerate() {
-                let (a, b) = (k, (k + 1) % 3);
-                let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-                let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
-                *e = (dx, dy, x[a], y[a], bias);
-            }
-            let mut hit = [false; SMALL_CENTRES as usize];
-            let mut any = false;
-            let mut n = 0;
-            for v in s.v0..=s.v1 {
-                for u in s.u0..=s.u1 {
-                    let (px, py) = (frame.sample_x(u as i64), frame.sample_y(v as i64));
-                    let mut e_or = 0i64;
-                    for &(dx, dy, xa, ya, bias) in &edge {
-                        e_or |= dx * (py - ya) - dy * (px - xa) + bias;
-                    }
-                    let h = e_or >= 0 && v as u32 % stride == 0;
-                    hit[n] = h;
-                    any |= h;
-                    n += 1;
-                }
-            }
-            if any {
-                set_plane(frame, &mut s, k);
-                let tile = ty as u32 * tiling.tiles_x as u32 + tx as u32;
-                let [c, a, b] = s.plane;
-                let mut n = 0;
-                for v in s.v0..=s.v1 {
-                    let row_key = c + b * (v - s.v0) as f64;
-                    for u in s.u0..=s.u1 {
-                        if hit[n] {
-                            let local =
-                                (v as u32 % TILE as u32) * TILE as u32 + u as u32 % TILE as u32;
-                            frags.push(Fragment {
-                                key: row_key + a * (u - s.u0) as f64,
-                                index: s.index,
-                                local: (tile << TILE_PIXEL_BITS) | local,
-                            });
-                        }
-                        n += 1;
-                    }
-                }
-            }
-        } else {
-            set_plane(frame, &mut s, k);
-            tmp.push(s);
-        }
+    let mut frags = FragOut {
+        buf: &mut bins.tmp_frags,
+        n: 0,
     };
-    for (b, &m) in mask.iter().enumerate() {
-        let mut m = m;
-        while m != 0 {
-            let j = b * REJECT_LANES + m.trailing_zeros() as usize;
-            m &= m - 1;
-            let t = &tris[j];
-            let index = (first + j) as u32;
-            let xy = t.map(|k| verts.xy[k as usize]);
-            if xy.iter().any(|p| p[0] == CLIPPED) {
-                let corners = t.map(|k| to_camera(pose, mesh.positions()[k as usize]));
+    let (v, vkey) = (&verts.xy[..], &verts.key[..]);
+    if !v.is_empty() {
+        let blocks = tris.chunks(BOX_LANES);
+        for (bi, block) in blocks.enumerate() {
+            // The vertices of the block after next (their cache misses overlap this block's
+            // work; measured ~3% of the render on the Dragon at 1024²).
+            if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
+                for t in next {
+                    for &k in t {
+                        prefetch(v.as_ptr().wrapping_add(k as usize));
+                    }
+                }
+            }
+            let full: [[u32; 3]; BOX_LANES] = match block.try_into() {
+                Ok(b) => b,
+                Err(_) => {
+                    let mut full = [[0u32; 3]; BOX_LANES];
+                    full[..block.len()].copy_from_slice(block);
+                    full
+                }
+            };
+            let bb = box_lanes(frame, v, &full);
+            let valid = if block.len() == BOX_LANES {
+                u16::MAX
+            } else {
+                (1u16 << block.len()) - 1
+            };
+            let base = first + bi * BOX_LANES;
+            let kept = |l: usize| {
+                let p = full[l].map(|k| v[k as usize]);
+                let (xs, ys) = (p.map(|q| q[0]), p.map(|q| q[1]));
+                let key = full[l].map(|k| vkey[k as usize]);
+                let b = [bb.u0[l], bb.u1[l], bb.v0[l], bb.v1[l]];
+                shape(xs, ys, key, b, (base + l) as u32, stride)
+            };
+            // Small and large triangles in separate loops: a branch between them per
+            // triangle mispredicted (a fifth of the Dragon's survivors at 1024² are large).
+            let mut m = bb.small & valid;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if let Some((s, k)) = kept(l) {
+                    small_fragments(frame, tiling, stride, s, k, &mut frags);
+                }
+            }
+            let mut m = bb.some & !bb.small & valid;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if let Some((mut s, k)) = kept(l) {
+                    set_plane(frame, &mut s, k);
+                    tmp.push(s);
+                }
+            }
+            let mut m = bb.clipped & valid;
+            while m != 0 {
+                let l = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let index = (base + l) as u32;
+                let corners = full[l].map(|k| to_camera(pose, mesh.positions()[k as usize]));
                 let poly = clip_triangle(frame, corners);
                 let mut snapped = [([0i32; 2], 0f64); super::clip::MAX_POLY];
                 for (s, p) in snapped.iter_mut().zip(&poly.p[..poly.len]) {
@@ -496,42 +548,174 @@ pub fn setup_chunk(
                 for i in 1..poly.len.saturating_sub(1) {
                     let (a, b, c) = (snapped[0], snapped[i], snapped[i + 1]);
                     let (xy, key) = ([a.0, b.0, c.0], [a.1, b.1, c.1]);
-                    if let Some((s, k)) = setup_shape(frame, xy, key, index, stride) {
-                        keep(s, k, tmp, &mut bins.tmp_frags);
+                    if let Some((mut s, k)) = setup_shape(frame, xy, key, index, stride) {
+                        let tl = TILE as u16;
+                        let centres = (s.u1 - s.u0 + 1) as i32 * (s.v1 - s.v0 + 1) as i32;
+                        if centres <= SMALL_CENTRES
+                            && s.u0 / tl == s.u1 / tl
+                            && s.v0 / tl == s.v1 / tl
+                        {
+                            small_fragments(frame, tiling, stride, s, k, &mut frags);
+                        } else {
+                            set_plane(frame, &mut s, k);
+                            tmp.push(s);
+                        }
                     }
                 }
-                continue;
-            }
-            let key = t.map(|k| verts.key[k as usize]);
-            if let Some((s, k)) = setup_shape(frame, xy, key, index, stride) {
-                keep(s, k, tmp, &mut bins.tmp_frags);
             }
         }
     }
-    bins.mask = mask;
-    // Fragments by tile (counting sort).
+    let n = frags.n;
+    bin_fragments(bins, n, tiling);
+    bin_setups(bins, tmp, tiling);
+}
+
+/// A prefetch of the cache line at `p` (none off x86-64).
+#[inline(always)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, whatever the address.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// The fragments of one chunk: `buf[..n]`. The buffer only grows (it is kept from view to
+/// view), so that fragments are stored by index, one capacity check per triangle.
+struct FragOut<'a> {
+    buf: &'a mut Vec<Fragment>,
+    n: usize,
+}
+
+impl FragOut<'_> {
+    /// Room for `extra` more stores.
+    #[inline(always)]
+    fn reserve(&mut self, extra: usize) {
+        if self.n + extra > self.buf.len() {
+            let len = (self.buf.len() * 2).max(self.n + extra).max(1024);
+            self.buf.resize(len, Fragment::ZERO);
+        }
+    }
+}
+
+/// A small triangle (box of at most [`SMALL_CENTRES`] centres in one tile; depth plane not
+/// yet set, `k` its keys in corner order) rasterized at once into fragments.
+#[inline(always)]
+fn small_fragments(
+    frame: &Frame,
+    tiling: Tiling,
+    stride: u32,
+    mut s: Setup,
+    k: [f64; 3],
+    frags: &mut FragOut,
+) {
+    let tl = TILE as u16;
+    let (tx, ty) = (s.u0 / tl, s.v0 / tl);
+    let (bw, bh) = ((s.u1 - s.u0 + 1) as usize, (s.v1 - s.v0 + 1) as usize);
+    // Every edge function at the eight candidate centres (du, dv) = (0..4, 0) and
+    // (0..2, 1), (0, 2..4) from the box's first centre — every box of at most four centres
+    // lies among them — by additions of the steps (the integers `raster` reaches
+    // incrementally; the steps are shifts, `one` being 2^sub_bits); keys in `raster`'s order
+    // of operations. Dead end: evaluating only the box's centres, (du, dv) from a table per
+    // box width, took vectorised 64-bit multiplications (emulated without AVX-512 DQ) and
+    // cost a quarter of the setup pass.
+    const DU: [u32; 8] = [0, 1, 2, 3, 0, 1, 0, 0];
+    const DV: [u32; 8] = [0, 0, 0, 0, 1, 1, 2, 3];
+    let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
+    let (px0, py0) = (frame.sample_x(s.u0 as i64), frame.sample_y(s.v0 as i64));
+    let sb = frame.sub_bits;
+    // Negative at candidate j iff some edge function is.
+    let mut out = [0i64; 8];
+    for e in 0..3 {
+        let (a, b) = (e, (e + 1) % 3);
+        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+        let bias = -((dy >= 0 && (dy != 0 || dx <= 0)) as i64);
+        let e0 = dx * (py0 - y[a]) - dy * (px0 - x[a]) + bias;
+        let (su, sv) = (-(dy << sb), dx << sb);
+        let (e1, e2) = (e0 + su, e0 + sv);
+        let c = [
+            e0,
+            e1,
+            e1 + su,
+            e1 + su + su,
+            e2,
+            e2 + su,
+            e2 + sv,
+            e2 + sv + sv,
+        ];
+        for j in 0..8 {
+            out[j] |= c[j];
+        }
+    }
+    let mut hit = 0u32;
+    for (j, &o) in out.iter().enumerate() {
+        hit |= ((o >= 0) as u32) << j;
+    }
+    if stride > 1 {
+        for (j, &dv) in DV.iter().enumerate() {
+            if (s.v0 as u32 + dv) % stride != 0 {
+                hit &= !(1 << j);
+            }
+        }
+    }
+    // The candidates in the box, by its width and height (a table: as a `match`, an
+    // indirect jump that mispredicted).
+    const IN_BOX: [[u8; 4]; 4] = [
+        [0b0000_0001, 0b0001_0001, 0b0101_0001, 0b1101_0001], // width 1, height 1..=4
+        [0b0000_0011, 0b0011_0011, 0, 0],
+        [0b0000_0111, 0, 0, 0],
+        [0b0000_1111, 0, 0, 0],
+    ];
+    hit &= IN_BOX[(bw - 1) & 3][(bh - 1) & 3] as u32;
+    // Dead end: branch-free from here (the plane computed even when no centre is covered,
+    // a fragment stored for each of the box's centres and the count advanced only for
+    // covered ones) saved a third of the setup pass's mispredicted branches but added a
+    // quarter to its instructions (`callgrind --branch-sim`, Dragon 1024²): slower.
+    if hit == 0 {
+        return;
+    }
+    set_plane(frame, &mut s, k);
+    let tile = ty as u32 * tiling.tiles_x as u32 + tx as u32;
+    let [c, a, b] = s.plane;
+    let local0 = (s.v0 as u32 % TILE as u32) * TILE as u32 + s.u0 as u32 % TILE as u32;
+    frags.reserve(4);
+    while hit != 0 {
+        let j = hit.trailing_zeros() as usize;
+        hit &= hit - 1;
+        let row_key = c + b * DV[j] as f64;
+        frags.buf[frags.n] = Fragment {
+            key: row_key + a * DU[j] as f64,
+            index: s.index,
+            local: (tile << TILE_PIXEL_BITS) | (local0 + DV[j] * TILE as u32 + DU[j]),
+        };
+        frags.n += 1;
+    }
+}
+
+/// The fragments `bins.tmp_frags[..n]` by tile (counting sort).
+fn bin_fragments(bins: &mut Bins, n_frags: usize, tiling: Tiling) {
+    let n = tiling.count();
     let fs = &mut bins.frag_start;
     fs.clear();
-    fs.resize(tiling.count() + 1, 0);
-    for f in &bins.tmp_frags {
+    fs.resize(n + 1, 0);
+    let tmp = &bins.tmp_frags[..n_frags];
+    for f in tmp {
         fs[(f.local >> TILE_PIXEL_BITS) as usize + 1] += 1;
     }
-    for t in 0..tiling.count() {
+    for t in 0..n {
         fs[t + 1] += fs[t];
     }
     bins.cursor.clear();
-    bins.cursor.extend_from_slice(&fs[..tiling.count()]);
-    bins.frags.clear();
-    bins.frags.resize(
-        bins.tmp_frags.len(),
-        Fragment {
-            key: 0.0,
-            index: 0,
-            local: 0,
-        },
-    );
+    bins.cursor.extend_from_slice(&fs[..n]);
+    // Grow-only, like `tmp_frags`: every slot read is written below.
+    if bins.frags.len() < n_frags {
+        bins.frags.resize(n_frags, Fragment::ZERO);
+    }
     let pixel_mask = (1u32 << TILE_PIXEL_BITS) - 1;
-    for f in &bins.tmp_frags {
+    for f in tmp {
         let t = (f.local >> TILE_PIXEL_BITS) as usize;
         bins.frags[bins.cursor[t] as usize] = Fragment {
             local: f.local & pixel_mask,
@@ -539,11 +723,15 @@ pub fn setup_chunk(
         };
         bins.cursor[t] += 1;
     }
-    // Counting sort by tile.
+}
+
+/// The large setups of `tmp` by tile (counting sort), copied into every tile they overlap.
+fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
+    let n = tiling.count();
     let tl = TILE;
     let start = &mut bins.start;
     start.clear();
-    start.resize(tiling.count() + 1, 0);
+    start.resize(n + 1, 0);
     let tiles_of = |s: &Setup| {
         let (tx0, tx1) = (s.u0 as usize / tl, s.u1 as usize / tl);
         let (ty0, ty1) = (s.v0 as usize / tl, s.v1 as usize / tl);
@@ -554,16 +742,17 @@ pub fn setup_chunk(
             start[t + 1] += 1;
         }
     }
-    for t in 0..tiling.count() {
+    for t in 0..n {
         start[t + 1] += start[t];
     }
-    let total = start[tiling.count()] as usize;
+    let total = start[n] as usize;
     bins.cursor.clear();
-    bins.cursor.extend_from_slice(&start[..tiling.count()]);
-    bins.setups.clear();
-    // Fill with copies of the first setup, then overwrite every slot.
+    bins.cursor.extend_from_slice(&start[..n]);
+    // Grow-only (kept from view to view): every slot read is overwritten below.
     if let Some(first) = tmp.first() {
-        bins.setups.resize(total, *first);
+        if bins.setups.len() < total {
+            bins.setups.resize(total, *first);
+        }
     }
     for s in tmp.iter() {
         for t in tiles_of(s) {

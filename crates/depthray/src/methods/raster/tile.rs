@@ -16,14 +16,24 @@
 use super::frame::Frame;
 use super::setup::{Setup, TILE};
 
-/// What the rasterizer does with a covered pixel centre.
+/// Pixels per step of [`raster`]: one row segment, as lane arrays.
+pub const LANES: usize = 8;
+/// Slack after a tile buffer of `TILE * TILE` pixels, so that a [`LANES`]-wide segment
+/// starting anywhere in the tile stays in the buffer.
+pub const SLACK: usize = LANES;
+
+/// What the rasterizer does with covered pixel centres.
 pub trait Sink {
     /// Pixel `local` of the tile (row-major, tile-sized rows) is covered by triangle `index`
     /// with depth key `key` (smaller is nearer).
     fn fragment(&mut self, local: usize, key: f64, index: u32);
+    /// Pixels `local + l` for the lanes `l` with `cover[l] >= 0` (all in one tile row) are
+    /// covered by triangle `index` with keys `key[l]`. Lanes without cover may lie past the row.
+    fn span(&mut self, local: usize, cover: &[i32; LANES], key: &[f64; LANES], index: u32);
 }
 
-/// The z-buffer: nearest key, ties to the lower triangle index (the shared tie rule).
+/// The z-buffer of one tile: nearest key, ties to the lower triangle index (the shared tie
+/// rule). Both buffers hold `TILE * TILE + SLACK` entries.
 pub struct ZSink<'a> {
     pub key: &'a mut [f64],
     pub id: &'a mut [u32],
@@ -33,9 +43,31 @@ impl Sink for ZSink<'_> {
     #[inline(always)]
     fn fragment(&mut self, local: usize, key: f64, index: u32) {
         let (k, i) = (&mut self.key[local], &mut self.id[local]);
-        if key < *k || (key == *k && index < *i) {
-            *k = key;
-            *i = index;
+        // Branch-free: whether a fragment wins is data-dependent and unpredictable.
+        let win = (key < *k) | ((key == *k) & (index < *i));
+        *k = if win { key } else { *k };
+        *i = if win { index } else { *i };
+    }
+
+    #[inline(always)]
+    fn span(&mut self, local: usize, cover: &[i32; LANES], key: &[f64; LANES], index: u32) {
+        // Every lane is read, and written back unchanged where it does not win (within the
+        // buffer thanks to the slack). Written as all-ones/zero lane masks and bit selects:
+        // the form LLVM turns into vector compares and masked stores (with `bool` lanes and
+        // `if` it kept eight scalar compares and branches).
+        let k: &mut [f64; LANES] = (&mut self.key[local..local + LANES]).try_into().unwrap();
+        let i: &mut [u32; LANES] = (&mut self.id[local..local + LANES]).try_into().unwrap();
+        let mut m = [0i64; LANES];
+        for l in 0..LANES {
+            let lt = -((key[l] < k[l]) as i64);
+            let eq = -((key[l] == k[l]) as i64);
+            let below = -((index < i[l]) as i64);
+            m[l] = !(cover[l] as i64 >> 63) & (lt | (eq & below));
+        }
+        for l in 0..LANES {
+            let w = m[l] as u64;
+            k[l] = f64::from_bits((key[l].to_bits() & w) | (k[l].to_bits() & !w));
+            i[l] = (index & w as u32) | (i[l] & !(w as u32));
         }
     }
 }
@@ -50,6 +82,14 @@ impl Sink for CountSink<'_> {
     fn fragment(&mut self, local: usize, _key: f64, _index: u32) {
         self.count[local] += 1;
     }
+
+    fn span(&mut self, local: usize, cover: &[i32; LANES], _key: &[f64; LANES], _index: u32) {
+        for (l, &c) in cover.iter().enumerate() {
+            if c >= 0 {
+                self.count[local + l] += 1;
+            }
+        }
+    }
 }
 
 /// A tile: pixel columns `u0..u1`, rows `v0..v1`, local rows [`TILE`] pixels wide.
@@ -61,14 +101,22 @@ pub struct TileRect {
     pub v1: i64,
 }
 
-/// Rasterizes `s` over the rows `v % stride == 0` of tile `r`.
+/// Largest extent in pixels (both axes) of a triangle that [`raster_pairs`] takes.
+const SMALL_EXTENT: i64 = 32;
+
+/// Rasterizes `s` over the rows `v % stride == 0` of tile `r`, [`LANES`] centres of a row at
+/// a time: lane `l` holds the edge functions at centre `u + l`, exactly the integers of the
+/// pixel-by-pixel stepping (additions of the same steps; wrapping only past the row's end,
+/// where lanes are masked off).
 #[inline(always)]
 pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink: &mut S) {
+    const L: usize = LANES;
     let st = stride as i64;
     let ua = (s.u0 as i64).max(r.u0);
     let ub = (s.u1 as i64 + 1).min(r.u1);
     let va = (s.v0 as i64).max(r.v0);
-    let va = (va + st - 1) / st * st;
+    // First sampled row (a division only when rows are sampled).
+    let va = if st > 1 { (va + st - 1) / st * st } else { va };
     let vb = (s.v1 as i64 + 1).min(r.v1);
     if ua >= ub || va >= vb {
         return;
@@ -76,36 +124,167 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
     let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
     let (px, py) = (frame.sample_x(ua), frame.sample_y(va));
     let one = frame.one;
-    let mut e_row = [0i64; 3];
-    let mut step_u = [0i64; 3];
+    let extent = |c: [i64; 3]| c[0].max(c[1]).max(c[2]) - c[0].min(c[1]).min(c[2]);
+    if ub - ua <= L as i64 && extent(x) <= SMALL_EXTENT * one && extent(y) <= SMALL_EXTENT * one {
+        return raster_pairs(
+            s,
+            r,
+            stride,
+            sink,
+            (ua, ub, va, vb),
+            (px, py),
+            frame.sub_bits,
+        );
+    }
+    let mut e_row = [[0i64; L]; 3];
+    let mut step_seg = [0i64; 3];
     let mut step_v = [0i64; 3];
     for k in 0..3 {
         let (a, b) = (k, (k + 1) % 3);
         let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
         let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
-        e_row[k] = dx * (py - y[a]) - dy * (px - x[a]) + bias;
-        step_u[k] = -dy * one;
+        let e0 = dx * (py - y[a]) - dy * (px - x[a]) + bias;
+        let step_u = -dy * one;
+        for (l, e) in e_row[k].iter_mut().enumerate() {
+            *e = e0.wrapping_add(step_u.wrapping_mul(l as i64));
+        }
+        step_seg[k] = step_u.wrapping_mul(L as i64);
         step_v[k] = dx * one * st;
     }
     let [c, a, b] = s.plane;
     let (su0, sv0) = (s.u0 as i64, s.v0 as i64);
+    // Lane l's pixel steps from the box's first centre, exact small integers in f64 (one
+    // conversion; a conversion per lane is scalar without AVX-512 DQ).
+    let du0 = (ua - su0) as f64;
+    let mut lane_du = [0.0f64; L];
+    for (l, d) in lane_du.iter_mut().enumerate() {
+        *d = du0 + l as f64;
+    }
     let mut v = va;
     while v < vb {
         let row_key = c + b * (v - sv0) as f64;
         let row = (v - r.v0) as usize * TILE;
         let mut e = e_row;
-        for u in ua..ub {
-            if (e[0] | e[1] | e[2]) >= 0 {
-                let key = row_key + a * (u - su0) as f64;
-                sink.fragment(row + (u - r.u0) as usize, key, s.index);
+        let mut u = ua;
+        let mut du = lane_du;
+        loop {
+            let n = ub - u;
+            // Negative where some edge function is, or past the row's end (the sign of the
+            // 64-bit OR, as an `i32`).
+            let mut cover = [0i32; L];
+            let mut key = [0.0f64; L];
+            for l in 0..L {
+                let valid = -(((l as i64) < n) as i64);
+                cover[l] = ((e[0][l] | e[1][l] | e[2][l] | !valid) >> 32) as i32;
+                key[l] = row_key + a * du[l];
+            }
+            // Always: a test for an empty segment mispredicted more than it saved.
+            sink.span(row + (u - r.u0) as usize, &cover, &key, s.index);
+            u += L as i64;
+            if u >= ub {
+                break;
             }
             for k in 0..3 {
-                e[k] += step_u[k];
+                for l in 0..L {
+                    e[k][l] = e[k][l].wrapping_add(step_seg[k]);
+                }
+            }
+            for d in du.iter_mut() {
+                *d += L as f64;
             }
         }
         for k in 0..3 {
-            e_row[k] += step_v[k];
+            for l in 0..L {
+                e_row[k][l] = e_row[k][l].wrapping_add(step_v[k]);
+            }
         }
         v += st;
+    }
+}
+
+/// [`raster`] for a triangle of at most [`SMALL_EXTENT`] px in both axes whose span in the
+/// tile is at most [`LANES`] centres wide: two rows at a time in `2 * LANES` lanes of `i32`.
+///
+/// Exact: with `E0` an edge function at the first centre `(ua, va)` (bias included) and
+/// `one = 2^sub_bits`, the function at `(ua + du, va + dv)` is `E0 + one * (dv*dx - du*dy)`,
+/// an integer multiple of `one` apart, so it is `>= 0` iff
+/// `G = floor(E0 / one) + dv*dx - du*dy >= 0` (write `E0 = one*q + r`, `0 <= r < one`).
+/// For such a triangle `|dx|, |dy| <= 32 one`, the centres tested (at most 16 px past the
+/// box) are within 48 px of every corner, so `|E0| / one <= 2 * 32 * 48 * one <= 2^28` and
+/// every `G` fits in an `i32`.
+#[inline(always)]
+fn raster_pairs<S: Sink>(
+    s: &Setup,
+    r: &TileRect,
+    stride: u32,
+    sink: &mut S,
+    (ua, ub, va, vb): (i64, i64, i64, i64),
+    (px, py): (i64, i64),
+    sub_bits: u32,
+) {
+    const L: usize = LANES;
+    let st = stride as i64;
+    let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
+    // Lanes 0..L: row v, lanes L..2L: row v + st.
+    let mut g = [[0i32; 2 * L]; 3];
+    let mut step = [0i32; 3];
+    for k in 0..3 {
+        let (a, b) = (k, (k + 1) % 3);
+        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+        let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
+        let e0 = dx * (py - y[a]) - dy * (px - x[a]) + bias;
+        let g0 = e0 >> sub_bits;
+        for (l, gl) in g[k].iter_mut().enumerate() {
+            let (du, dv) = ((l % L) as i64, (l / L) as i64 * st);
+            *gl = (g0 + dv * dx - du * dy) as i32;
+        }
+        step[k] = (2 * st * dx) as i32;
+    }
+    let n = (ub - ua) as i32;
+    let mut valid = [0i32; 2 * L];
+    for (l, m) in valid.iter_mut().enumerate() {
+        *m = -((((l % L) as i32) < n) as i32);
+    }
+    let [c, a, b] = s.plane;
+    let (su0, sv0) = (s.u0 as i64, s.v0 as i64);
+    let du0 = (ua - su0) as f64;
+    let mut key_u = [0.0f64; L];
+    for (l, d) in key_u.iter_mut().enumerate() {
+        *d = a * (du0 + l as f64);
+    }
+    let mut v = va;
+    while v < vb {
+        let second = v + st < vb;
+        let mut cover = [0i32; 2 * L];
+        for l in 0..2 * L {
+            let row_ok = -(((l < L) | second) as i32);
+            cover[l] = g[0][l] | g[1][l] | g[2][l] | !(valid[l] & row_ok);
+        }
+        let local = (v - r.v0) as usize * TILE + (ua - r.u0) as usize;
+        let (c0, c1) = cover.split_at(L);
+        let row_key = c + b * (v - sv0) as f64;
+        let mut key = [0.0f64; L];
+        for l in 0..L {
+            key[l] = row_key + key_u[l];
+        }
+        sink.span(local, c0.try_into().unwrap(), &key, s.index);
+        if second {
+            let row_key = c + b * (v + st - sv0) as f64;
+            for l in 0..L {
+                key[l] = row_key + key_u[l];
+            }
+            sink.span(
+                local + st as usize * TILE,
+                c1.try_into().unwrap(),
+                &key,
+                s.index,
+            );
+        }
+        for k in 0..3 {
+            for gl in g[k].iter_mut() {
+                *gl = gl.wrapping_add(step[k]);
+            }
+        }
+        v += 2 * st;
     }
 }
