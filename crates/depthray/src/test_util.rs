@@ -239,3 +239,169 @@ pub fn cameras_inside(width: u32, height: u32, fov_y_degrees: f64) -> Vec<crate:
         })
         .collect()
 }
+
+/// A pixel where a [`crate::methods::Exactness::Coverage`] method and `naive` choose different
+/// triangles is an *edge tie* when its centre lies within this many pixels of an edge line of
+/// either triangle (the watertight 3D test in f32 and a fixed-point 2D test may round such a
+/// centre to different sides).
+pub const EDGE_TOL_PX: f64 = 1e-4;
+/// ... or a *depth tie* when both hit and their depths differ by less than this (relative):
+/// two surfaces at the same depth within f32 precision.
+pub const DEPTH_TIE_REL: f64 = 1e-5;
+
+/// Distance in pixels from pixel (u, v)'s centre to the nearest edge line of triangle `tri`'s
+/// projection (for a point inside a triangle, the distance to its boundary); infinite for
+/// `tri < 0` (a miss).
+pub fn edge_distance_px(mesh: &Mesh, cam: &crate::Camera, tri: i32, u: u32, v: u32) -> f64 {
+    use crate::camera::Projection;
+    if tri < 0 {
+        return f64::INFINITY;
+    }
+    let c = mesh
+        .corners(tri as usize)
+        .map(|p| cam.pose.camera_from_world(p.as_f64()));
+    let k = cam.intrinsics;
+    let (xc, yc) = cam.pixel_to_camera_xy(u, v);
+    let mut best = f64::INFINITY;
+    for (a, b) in [(c[0], c[1]), (c[1], c[2]), (c[2], c[0])] {
+        let d = match cam.projection {
+            Projection::Perspective => {
+                // The edge's plane through the camera centre, normal n: the projected line is
+                // n . ((x - cx)/fx, (y - cy)/fy, 1) = 0.
+                let n = a.cross(b);
+                let r = DVec3::new(xc, yc, 1.0);
+                let g = ((n.x / k.fx).powi(2) + (n.y / k.fy).powi(2)).sqrt();
+                n.dot(r).abs() / g
+            }
+            Projection::Orthographic => {
+                let (ax, ay) = (a.x * k.fx, a.y * k.fy);
+                let (bx, by) = (b.x * k.fx, b.y * k.fy);
+                let (px, py) = (xc * k.fx, yc * k.fy);
+                let (ex, ey) = (bx - ax, by - ay);
+                ((ex * (py - ay) - ey * (px - ax)) / (ex * ex + ey * ey).sqrt()).abs()
+            }
+        };
+        if d.is_finite() {
+            best = best.min(d);
+        }
+    }
+    best
+}
+
+/// The edge-tie width in pixels that f32 leaves at large coordinates: the watertight test
+/// decides on f32 positions, each only known to within f32's spacing at the magnitude `m` of
+/// the coordinates involved (the vertices' and the eye's), so near an edge its choice is
+/// uncertain by a few such spacings — `8 * f32::EPSILON * m` in world units, divided by the
+/// world size of a pixel at depth `z_min` (the nearest surface) for a perspective camera
+/// (`z_min / fx`) or by `1 / fx` for an orthographic one. Never below [`EDGE_TOL_PX`].
+pub fn f32_tie_px(mesh: &Mesh, cam: &crate::Camera, z_min: f64) -> f64 {
+    use crate::camera::Projection;
+    let b = mesh.bounds();
+    let m = [b.min, b.max]
+        .iter()
+        .flat_map(|p| p.to_array())
+        .map(|c| c.abs() as f64)
+        .chain(cam.pose.center.to_array().map(f64::abs))
+        .fold(0.0, f64::max);
+    let world = 8.0 * f32::EPSILON as f64 * m;
+    let fx = cam.intrinsics.fx.max(cam.intrinsics.fy);
+    let px = match cam.projection {
+        Projection::Perspective => world * fx / z_min,
+        Projection::Orthographic => world * fx,
+    };
+    px.max(EDGE_TOL_PX)
+}
+
+/// Pixels of a [`crate::methods::Exactness::Coverage`] comparison against `naive`.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct CoverageTally {
+    pub compared: usize,
+    /// Hits of the compared method.
+    pub hits: usize,
+    pub edge_ties: usize,
+    pub depth_ties: usize,
+    pub unexplained: usize,
+    /// Largest edge distance among edge ties (pixels).
+    pub max_edge_px: f64,
+}
+
+impl std::ops::AddAssign for CoverageTally {
+    fn add_assign(&mut self, o: CoverageTally) {
+        self.compared += o.compared;
+        self.hits += o.hits;
+        self.edge_ties += o.edge_ties;
+        self.depth_ties += o.depth_ties;
+        self.unexplained += o.unexplained;
+        self.max_edge_px = self.max_edge_px.max(o.max_edge_px);
+    }
+}
+
+/// Compares `image` with `naive`'s on the rows `v % stride == 0`, the rule of
+/// [`crate::methods::Exactness::Coverage`] with `depth_rel_tol`: where both choose the same
+/// triangle (or both miss) the depths must agree (bit for bit when the tolerance is 0; panics
+/// otherwise, naming `what`); every other pixel is an edge tie (centre within `edge_tol_px`
+/// of an edge of either triangle: [`EDGE_TOL_PX`] for well-conditioned coordinates, see
+/// [`f32_tie_px`]), a depth tie ([`DEPTH_TIE_REL`]) or counted — and printed — as
+/// unexplained. `RASTER_TIES=1` prints every tie as well.
+#[allow(clippy::too_many_arguments)]
+pub fn coverage_tally(
+    mesh: &Mesh,
+    cam: &crate::Camera,
+    stride: u32,
+    naive: &crate::DepthImage,
+    image: &crate::DepthImage,
+    depth_rel_tol: f32,
+    edge_tol_px: f64,
+    what: &str,
+) -> CoverageTally {
+    let w = cam.width as usize;
+    let mut t = CoverageTally::default();
+    let list_ties = std::env::var("RASTER_TIES").is_ok();
+    for v in (0..cam.height as usize).step_by(stride.max(1) as usize) {
+        for u in 0..w {
+            let i = v * w + u;
+            t.compared += 1;
+            let (a, b) = (image.triangle_id[i], naive.triangle_id[i]);
+            let (da, db) = (image.depth[i], naive.depth[i]);
+            if a >= 0 {
+                t.hits += 1;
+            }
+            if a == b {
+                let same = if depth_rel_tol == 0.0 {
+                    da.to_bits() == db.to_bits()
+                } else {
+                    da == db || (da - db).abs() <= depth_rel_tol * db.abs()
+                };
+                assert!(
+                    same,
+                    "{what}: same triangle {a} at ({u}, {v}) but depth {da} vs {db}"
+                );
+                continue;
+            }
+            let (uu, vv) = (u as u32, v as u32);
+            let e =
+                edge_distance_px(mesh, cam, a, uu, vv).min(edge_distance_px(mesh, cam, b, uu, vv));
+            if list_ties {
+                eprintln!(
+                    "{what}: tie at ({u}, {v}): method {a} {da}, naive {b} {db}, edge {e:.2e}, \
+                     corners {:?} / {:?}",
+                    (a >= 0).then(|| mesh.corners(a as usize)),
+                    (b >= 0).then(|| mesh.corners(b as usize))
+                );
+            }
+            if e <= edge_tol_px {
+                t.edge_ties += 1;
+                t.max_edge_px = t.max_edge_px.max(e);
+            } else if a >= 0 && b >= 0 && ((da - db).abs() as f64) <= DEPTH_TIE_REL * db as f64 {
+                t.depth_ties += 1;
+            } else {
+                t.unexplained += 1;
+                eprintln!(
+                    "{what}: unexplained at ({u}, {v}): method {a} depth {da}, naive {b} depth \
+                     {db}, edge distance {e:.3e} px"
+                );
+            }
+        }
+    }
+    t
+}

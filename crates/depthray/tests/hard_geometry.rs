@@ -1,16 +1,48 @@
 //! Hard geometry: extreme coordinates, degenerate and coincident triangles, cameras inside the
 //! mesh or on a triangle's plane, triangles behind the camera and straddling it, views from
 //! exactly above and below. Every method must return finite depths or misses — never NaN — and
-//! every bitwise-exact method must match `naive`.
+//! every bitwise-exact method must match `naive`; every method of `Exactness::Coverage`
+//! (`raster`, and `auto` when it picks it) must match `naive` up to explained ties, by the
+//! rule of `test_util::coverage_tally` that `raster_agree.rs` applies to the shared meshes:
+//! the same triangle gives the same depth (bit for bit), and a pixel where the triangles
+//! differ has its centre within `EDGE_TOL_PX` of an edge of one of them, or both hit surfaces
+//! at the same depth within `DEPTH_TIE_REL`.
+//!
+//! Two exceptions, both where f32 runs out (`extreme_coordinates`), because `naive` decides
+//! with the watertight test in f32 while `raster` projects the same f32 positions in f64 and
+//! covers in fixed point (the raster module docs, "Exactness"):
+//! - where f32 does not resolve the sphere (the cases marked unresolved: its ray-test
+//!   products underflow or overflow f32, or the sphere is smaller than f32's spacing at its
+//!   coordinates), `naive` sees nothing or noise and `raster` the sphere: no agreement is
+//!   asserted, only finite depths;
+//! - at large coordinates the tie width is f32's spacing there, not `EDGE_TOL_PX`: a pixel is
+//!   an edge tie within `test_util::f32_tie_px` (8 f32 epsilons of the largest coordinate,
+//!   vertex or eye, in pixels at the nearest surface's depth).
 
 use std::sync::Arc;
 
 use depthray::geom::DVec3;
-use depthray::test_util::{icosphere, perturbed_icosphere, square, unit_cube};
+use depthray::methods::Exactness;
+use depthray::test_util::{
+    coverage_tally, f32_tie_px, icosphere, perturbed_icosphere, square, unit_cube, EDGE_TOL_PX,
+};
 use depthray::views::ViewPreset;
 use depthray::{Camera, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene};
 
+/// How a method of `Exactness::Coverage` must agree with `naive` (see the module docs).
+#[derive(Clone, Copy, Debug)]
+enum Agreement {
+    /// Up to ties: edge ties within this many pixels, or depth ties.
+    Ties(f64),
+    /// Not asserted: f32 does not resolve the geometry.
+    Unresolved,
+}
+
 fn check(mesh: &Mesh, cam: &Camera, what: &str) -> depthray::DepthImage {
+    check_with(mesh, cam, what, Agreement::Ties(EDGE_TOL_PX))
+}
+
+fn check_with(mesh: &Mesh, cam: &Camera, what: &str, agree: Agreement) -> depthray::DepthImage {
     let mesh = Arc::new(mesh.clone());
     let mut oracle = None;
     for depth in [DepthKind::Z, DepthKind::Distance] {
@@ -50,6 +82,13 @@ fn check(mesh: &Mesh, cam: &Camera, what: &str) -> depthray::DepthImage {
                     "{what}: {} differs from naive ({depth:?})",
                     m.name()
                 );
+            }
+            if let (Exactness::Coverage { depth_rel_tol }, Agreement::Ties(tol)) =
+                (m.exactness(), agree)
+            {
+                let label = format!("{what}: {} ({depth:?})", m.name());
+                let t = coverage_tally(&mesh, cam, 1, &naive, &img, depth_rel_tol, tol, &label);
+                assert_eq!(t.unexplained, 0, "{label}: {t:?}");
             }
         }
         oracle.get_or_insert(naive);
@@ -98,14 +137,22 @@ fn extreme_coordinates() {
     ];
     for (s, off, resolved) in cases {
         let m = scaled(&base, s, off);
+        let sphere = m.bounding_sphere().unwrap();
         for v in ViewPreset::Cube
             .cameras(&m, 24, 24, Projection::Perspective, 40.0)
             .unwrap()
         {
-            let img = check(
+            let agree = if resolved {
+                let z_min = (v.camera.pose.center - sphere.center).length() - sphere.radius;
+                Agreement::Ties(f32_tie_px(&m, &v.camera, z_min))
+            } else {
+                Agreement::Unresolved
+            };
+            let img = check_with(
                 &m,
                 &v.camera,
                 &format!("scale {s:e} offset {off:?} {}", v.name),
+                agree,
             );
             if resolved {
                 assert!(

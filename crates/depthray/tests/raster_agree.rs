@@ -2,10 +2,11 @@
 //! triangles straddling the camera plane, and every mesh in `shared/meshes` at 256x256.
 //!
 //! `raster` is classified [`Exactness::Coverage`]: every pixel where the two differ must be an
-//! explained tie — the pixel centre lies within [`EDGE_TOL_PX`] of an edge of the triangle one
-//! of the two chose (the watertight 3D test in f32 and the 2D fixed-point test may round such a
-//! centre to different sides), or both hit surfaces whose depths differ by less than
-//! [`DEPTH_TIE_REL`]. Unexplained differences must be zero; where both choose the same
+//! explained tie — the pixel centre lies within `test_util::EDGE_TOL_PX` of an edge of the
+//! triangle one of the two chose (the watertight 3D test in f32 and the 2D fixed-point test may
+//! round such a centre to different sides), or both hit surfaces whose depths differ by less
+//! than `test_util::DEPTH_TIE_REL` (the rule of `test_util::coverage_tally`, shared with
+//! `hard_geometry.rs`). Unexplained differences must be zero; where both choose the same
 //! triangle the depth must be identical bit for bit (`depth_rel_tol: 0`).
 
 use std::sync::Arc;
@@ -13,80 +14,22 @@ use std::sync::Arc;
 use depthray::geom::DVec3;
 use depthray::methods::Exactness;
 use depthray::test_util::{
-    agreement_views, cameras_inside, cuboid, icosphere, perturbed_icosphere, shared_mesh_files,
-    shared_meshes_dir, square, stairs,
+    agreement_views, cameras_inside, coverage_tally, cuboid, icosphere, perturbed_icosphere,
+    shared_mesh_files, shared_meshes_dir, square, stairs, CoverageTally, EDGE_TOL_PX,
 };
 use depthray::views::ViewPreset;
 use depthray::{
     Camera, DepthImage, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene,
 };
 
-/// A differing pixel closer than this (pixels) to an edge of a chosen triangle is a tie.
-const EDGE_TOL_PX: f64 = 1e-4;
-/// Two hits whose depths differ by less than this (relative) are a tie between surfaces.
-const DEPTH_TIE_REL: f64 = 1e-5;
-
-#[derive(Debug, Default, Clone, Copy)]
-struct Tally {
-    compared: usize,
-    hits: usize,
-    edge_ties: usize,
-    depth_ties: usize,
-    unexplained: usize,
-    /// Largest edge distance among edge ties (pixels).
-    max_edge_px: f64,
-}
-
-impl std::ops::AddAssign for Tally {
-    fn add_assign(&mut self, o: Tally) {
-        self.compared += o.compared;
-        self.hits += o.hits;
-        self.edge_ties += o.edge_ties;
-        self.depth_ties += o.depth_ties;
-        self.unexplained += o.unexplained;
-        self.max_edge_px = self.max_edge_px.max(o.max_edge_px);
-    }
-}
-
-/// Distance in pixels from pixel (u, v)'s centre to the nearest edge line of triangle `tri`'s
-/// projection (for a point inside a triangle, the distance to its boundary).
-fn edge_distance_px(mesh: &Mesh, cam: &Camera, tri: i32, u: u32, v: u32) -> f64 {
-    if tri < 0 {
-        return f64::INFINITY;
-    }
-    let c = mesh
-        .corners(tri as usize)
-        .map(|p| cam.pose.camera_from_world(p.as_f64()));
-    let k = cam.intrinsics;
-    let (xc, yc) = cam.pixel_to_camera_xy(u, v);
-    let mut best = f64::INFINITY;
-    for (a, b) in [(c[0], c[1]), (c[1], c[2]), (c[2], c[0])] {
-        let d = match cam.projection {
-            Projection::Perspective => {
-                // The edge's plane through the camera centre, normal n: the projected line is
-                // n . ((x - cx)/fx, (y - cy)/fy, 1) = 0.
-                let n = a.cross(b);
-                let r = DVec3::new(xc, yc, 1.0);
-                let g = ((n.x / k.fx).powi(2) + (n.y / k.fy).powi(2)).sqrt();
-                n.dot(r).abs() / g
-            }
-            Projection::Orthographic => {
-                let (ax, ay) = (a.x * k.fx, a.y * k.fy);
-                let (bx, by) = (b.x * k.fx, b.y * k.fy);
-                let (px, py) = (xc * k.fx, yc * k.fy);
-                let (ex, ey) = (bx - ax, by - ay);
-                ((ex * (py - ay) - ey * (px - ax)) / (ex * ex + ey * ey).sqrt()).abs()
-            }
-        };
-        if d.is_finite() {
-            best = best.min(d);
-        }
-    }
-    best
-}
-
 /// Compares `raster` with `naive` on the rows `v % stride == 0`, depth kind `depth`.
-fn compare(mesh: &Arc<Mesh>, cam: &Camera, stride: u32, depth: DepthKind, what: &str) -> Tally {
+fn compare(
+    mesh: &Arc<Mesh>,
+    cam: &Camera,
+    stride: u32,
+    depth: DepthKind,
+    what: &str,
+) -> CoverageTally {
     let opts = RenderOptions {
         depth,
         stats: false,
@@ -123,9 +66,8 @@ fn tally(
     raster: &DepthImage,
     sampled: &DepthImage,
     what: &str,
-) -> Tally {
+) -> CoverageTally {
     let w = cam.width as usize;
-    let mut t = Tally::default();
     for v in 0..cam.height as usize {
         for u in 0..w {
             let i = v * w + u;
@@ -141,46 +83,9 @@ fn tally(
                     && sampled.depth[i].to_bits() == raster.depth[i].to_bits(),
                 "{what}: row sampling changed pixel ({u}, {v})"
             );
-            t.compared += 1;
-            let (a, b) = (raster.triangle_id[i], naive.triangle_id[i]);
-            let (da, db) = (raster.depth[i], naive.depth[i]);
-            if a >= 0 {
-                t.hits += 1;
-            }
-            if a == b {
-                assert_eq!(
-                    da.to_bits(),
-                    db.to_bits(),
-                    "{what}: same triangle {a} at ({u}, {v}) but depth {da} vs {db}"
-                );
-                continue;
-            }
-            let (uu, vv) = (u as u32, v as u32);
-            let e =
-                edge_distance_px(mesh, cam, a, uu, vv).min(edge_distance_px(mesh, cam, b, uu, vv));
-            if std::env::var("RASTER_TIES").is_ok() {
-                eprintln!(
-                    "{what}: tie at ({u}, {v}): raster {a} {da}, naive {b} {db}, edge {e:.2e}, \
-                     corners {:?} / {:?}",
-                    (a >= 0).then(|| mesh.corners(a as usize)),
-                    (b >= 0).then(|| mesh.corners(b as usize))
-                );
-            }
-            if e <= EDGE_TOL_PX {
-                t.edge_ties += 1;
-                t.max_edge_px = t.max_edge_px.max(e);
-            } else if a >= 0 && b >= 0 && ((da - db).abs() as f64) <= DEPTH_TIE_REL * db as f64 {
-                t.depth_ties += 1;
-            } else {
-                t.unexplained += 1;
-                eprintln!(
-                    "{what}: unexplained at ({u}, {v}): raster {a} depth {da}, naive {b} depth \
-                     {db}, edge distance {e:.3e} px"
-                );
-            }
         }
     }
-    t
+    coverage_tally(mesh, cam, stride, naive, raster, 0.0, EDGE_TOL_PX, what)
 }
 
 fn look(eye: [f64; 3], target: [f64; 3]) -> Pose {
@@ -213,7 +118,7 @@ fn analytic_scenes_agree_with_naive_up_to_ties() {
         ("perturbed", perturbed_icosphere(2, 2.0, 0.1)),
         ("square", square(1.0, 0.0)),
     ];
-    let mut total = Tally::default();
+    let mut total = CoverageTally::default();
     for (name, mesh) in scenes {
         let mesh = Arc::new(mesh);
         for projection in [Projection::Perspective, Projection::Orthographic] {
@@ -239,7 +144,7 @@ fn analytic_scenes_agree_with_naive_up_to_ties() {
 fn camera_inside_closed_sphere_covers_every_pixel() {
     let mesh = Arc::new(icosphere(3, 1.0));
     let perturbed = Arc::new(perturbed_icosphere(3, 1.0, 0.05));
-    let mut total = Tally::default();
+    let mut total = CoverageTally::default();
     for mesh in [mesh, perturbed] {
         // Wide field of view: many triangles straddle the camera plane and get clipped.
         for cam in cameras_inside(48, 40, 120.0) {
@@ -290,7 +195,7 @@ fn triangles_through_the_camera_plane_give_no_garbage() {
         [0.0, 0.0, 0.0, 1.0],
     ])
     .unwrap();
-    let mut total = Tally::default();
+    let mut total = CoverageTally::default();
     for fov in [40.0, 90.0, 150.0] {
         let cam = Camera::perspective_fov(64, 48, fov, identity).unwrap();
         let t = compare(&mesh, &cam, 1, DepthKind::Z, &format!("plane fov {fov}"));
@@ -325,7 +230,7 @@ fn every_shared_mesh_agrees_with_naive_up_to_ties() {
         return;
     }
     assert!(files.len() >= 20, "expected the 20 shared meshes");
-    let mut total = Tally::default();
+    let mut total = CoverageTally::default();
     // RASTER_MESH=substring restricts the run (with RASTER_TIES=1 to list every tie).
     let only = std::env::var("RASTER_MESH").unwrap_or_default();
     for path in files {
@@ -335,7 +240,7 @@ fn every_shared_mesh_agrees_with_naive_up_to_ties() {
         }
         let mesh = Arc::new(depthray::io::load(&path).unwrap().mesh);
         let views = agreement_views(&mesh, SIZE).unwrap();
-        let mut per_mesh = Tally::default();
+        let mut per_mesh = CoverageTally::default();
         for (view, stride) in views {
             let what = format!("{name} {} {}", view.name, view.camera.projection.name());
             let t = compare(&mesh, &view.camera, stride, DepthKind::Z, &what);

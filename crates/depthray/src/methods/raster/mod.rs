@@ -11,43 +11,94 @@
 //!    millionth of the scene's depth; orthographic: z = 0, since rays start on the image plane
 //!    and need t > 0) or outside the guard band (2^(30 - sub_bits) px from the image centre) is
 //!    clipped in camera space (Sutherland–Hodgman) and fan-triangulated.
-//! 3. [`setup`]: triangles whose bounding box holds no pixel centre are dropped at once (most of
-//!    them on dense meshes); the others get their oriented fixed-point corners and a depth plane,
-//!    and are binned to [`setup::TILE`]-pixel square tiles.
+//! 3. [`setup`]: triangle chunks in parallel. The centre boxes of 16 triangles at a time
+//!    (vectorised) drop those whose bounding box holds no pixel centre (most of them on dense
+//!    meshes). A small survivor (box of at most 4 centres in one tile) is rasterized at once
+//!    into 16-byte fragments; a larger one gets its oriented fixed-point corners and a depth
+//!    plane and is copied into the bins of the [`setup::TILE`]-pixel square tiles it overlaps.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two
-//!    triangles is covered exactly once. Visibility by a perspective-correct depth: `-1/z`
-//!    (perspective) or `z` (orthographic), affine in screen space, interpolated in f64; nearest
-//!    wins, ties to the lower triangle index.
-//! 5. [`render`]: resolve. The depth written for a pixel is the shared ray–triangle test
+//!    triangles is covered exactly once; 8 centres of a row at a time, two rows at a time in
+//!    `i32` for triangles of at most 32 px. Visibility by a perspective-correct depth: `-1/z`
+//!    (perspective) or `z` (orthographic), affine in screen space, interpolated in f64;
+//!    nearest wins, ties to the lower triangle index. The tile's z-buffer (12 KiB) stays in
+//!    L1 and is resolved at once, so no full-screen z-buffer is written or read.
+//! 5. [`resolve`]: the depth written for a pixel is the shared ray–triangle test
 //!    ([`crate::intersect::PreparedRay::intersect`]) of the winning triangle with the pixel's
 //!    ray, so wherever `raster` and `naive` see the same triangle the depth is identical bit for
 //!    bit (depth tolerance 0). Where the 2D and 3D tests disagree on the winner's coverage (a
-//!    centre within ~1e-5 px of its edge) the interpolated depth is written instead.
+//!    centre within ~1e-5 px of its edge) the interpolated depth is written instead. Every
+//!    pixel of the image is written by its tile (misses as `inf` and -1), in parallel.
 //!
 //! Why the ray test rather than interpolated depth: it makes every pixel where the two methods
 //! agree on the triangle an exact match, so the agreement tests can demand equality and every
 //! remaining difference is a coverage tie that can be explained one by one. It costs one ray
-//! test per covered pixel (not per fragment): about a quarter of a Bunny render at 1024² in
-//! `perf` (single thread), mostly the divisions of `Camera::ray` and `PreparedRay::new`.
+//! test per covered pixel (not per fragment): about a third of a Bunny render at 1024² in
+//! `perf` (single thread).
 //!
-//! Open (measured on a shared 2-core machine under load 4–7, so timings are inflated and
-//! noisy; see the `raster_stats` example): the per-triangle setup pass dominates on the Dragon
-//! (871k triangles), then the per-vertex transform, then the resolve. Done: the transform in
-//! lane arrays per SIMD level, with per-vertex pixel-centre cells; an early reject 16
-//! triangles at a time on those cells when triangles outnumber pixels (Dragon 256²: ~15-25%
-//! faster per view, 1 and 2 threads, same session); small triangles (<= 4 centres in one
-//! tile) rasterized straight into 16-byte fragments in the setup pass, their depth plane
-//! computed only when a centre is covered (Dragon 1024²: trace ~30% faster, setup slower,
-//! total about even, within the noise of the shared machine). Open: the setup pass at
-//! 1024² (three gathers per survivor: cell, xy, key — pack xy and key per vertex), and ray
-//! directions per row in the resolve.
+//! Speed. Every change keeps the output bit for bit (`tests/raster_reference.rs` pins hashes
+//! of the first implementation). Measured with `raster_stats` (`--bvh` times `bvh` on the same
+//! cameras in the same run) on the shared 2-core machine, under a load of 3–4 from other jobs,
+//! so "2 threads" got about one core: best-of-7 per view, the previous raster → this one, with
+//! `bvh` in the same runs: Dragon 1024² 71–75 ms (`bvh` 73–79) → 48–53 ms (`bvh` 75–77); Bunny
+//! 1024² 23–32 ms (`bvh` 48–55) → 15–18 ms (`bvh` 47–48); Dragon 20 views at 256² 17.6–19.3
+//! ms a view (`bvh` 16.2–17.2) → 14.3–16.6 ms (`bvh` 16.0–17.7). What changed (the timings
+//! are single-thread CPU times, best of interleaved runs; instruction and misprediction
+//! counts from `callgrind`, which runs the AVX2 code):
+//! - the first restructuring — per-tile z-buffers in L1 resolved at once, the image written
+//!   by the tiles in parallel and never pre-filled (was: a 12 MB tile-major z-buffer filled,
+//!   rasterized, then read again by a row-major resolve, and an 8 MB image filled serially),
+//!   no `u32 % stride` divisions in the hot loops when every row is sampled: Dragon 1024²
+//!   ~90 → ~66 ms in that run;
+//! - the raster's row segments as 8 lanes, the z-test as lane masks and bit selects (with
+//!   `bool` lanes LLVM kept eight scalar compares and branches; it vectorised only once the
+//!   tile pass took slices rather than the `Vec`s of its scratch: checked in the assembly);
+//! - the centre boxes of 16 triangles at a time as lane arrays with the masks in locals (in
+//!   the returned struct they carried a store-to-load dependency and stayed scalar), the
+//!   orientation swap by selects, the small path's edge functions at eight candidate centres
+//!   by additions of shifted steps, its box mask from a table (a `match` compiled to an
+//!   indirect jump): setup pass 444 → 277 M instructions a view; small and large survivors in
+//!   separate loops: 1.37 → 1.26 M mispredicted branches a view;
+//! - the resolve: rays from per-column and per-row parts, the test specialised to the ray's
+//!   axis permutation, covered pixels packed by row masks, corners prefetched and reused
+//!   (Bunny 1024²: 20.8 → 19.7 ms); the vertices of the block after next prefetched in the
+//!   setup pass (~3%);
+//! - the `i32` two-row raster of triangles of at most 32 px (Bunny 17.8 → 16.0 ms);
+//! - vertex positions and keys in separate arrays, and `Frame::inside` without its zero
+//!   coefficients (Dragon 256²: 14.9 → 13.3 ms a view; 1024²: 48 → 46 ms).
+//!
+//! Dead ends, measured and rejected (details beside the code): the resolve as 8-lane arrays
+//! (more instructions than scalar code); the small path branch-free (fewer mispredictions,
+//! more instructions, slower); the small path widened to 4x4 boxes in an `i32` grid (Dragon
+//! 1024² 47 → 53 ms, 58 ms vectorised); vertex position and key in one 16-byte record (twice
+//! the lines in the box pass). Neutral, within the noise: skipping empty row segments in the
+//! raster, loading keys only for small triangles that cover a centre, nested loops instead of
+//! `flat_map` in the binning. Not tried: back-face culling is not allowed (the methods are
+//! double-sided), and a hierarchical z-test was not built: it needs depth before the
+//! triangles that would use it (a second pass or front-to-back order), and at a depth
+//! complexity of ~2.3 (Dragon 1024²) the fragment z-test it could skip is cheap next to the
+//! per-triangle setup that it could not.
+//!
+//! Open: the setup pass is still ~40% of a Dragon 1024² render (its gathers of the vertices
+//! wait on memory: a tile-coherent triangle order, made once per mesh, would help but costs a
+//! copy of the mesh), then the large-triangle raster and the resolve (~15% each); the targets
+//! of the issue (Dragon 1024² at most 20 ms on 2 threads, Bunny well under 10 ms) could not be
+//! checked on the loaded machine, where 2 threads ran on about one core.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
 //! edge or vertex, where the fixed-point 2D test and the 3D test may pick different triangles,
-//! or two surfaces at the same depth within f32 precision.
+//! or two surfaces at the same depth within f32 precision (`test_util::coverage_tally` is the
+//! rule the tests apply). Where f32 runs out, coverage is decided on the same f32 positions
+//! projected in f64, so `raster` can differ from `naive` beyond those ties
+//! (`tests/hard_geometry.rs`, `extreme_coordinates`): where the watertight test's products
+//! underflow or overflow f32 (a sphere of radius 1e-30 or 1e18) or the geometry is below
+//! f32's spacing at its coordinates (radius 1e-6 at x = 1e3, radius 1 at 1e7), `naive` sees
+//! nothing or noise and `raster` sees the surface (through the interpolated depth); and at
+//! large coordinates the tie width is f32's spacing there (8 epsilons of the largest
+//! coordinate, in pixels at the surface: `test_util::f32_tie_px`), ~1e-3 px for a unit sphere
+//! at 1e4.
 
 pub mod clip;
 pub mod frame;

@@ -9,7 +9,9 @@ use rayon::prelude::*;
 
 use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Rays, Resolve};
-use super::setup::{setup_chunk, transform_vertices, Bins, Setup, Tiling, Vertices, TILE};
+use super::setup::{
+    setup_chunk, transform_vertices, Bins, ChunkView, Setup, Tiling, Vertices, TILE,
+};
 use super::tile::{raster, CountSink, Sink, TileRect, ZSink, SLACK};
 use crate::camera::Camera;
 use crate::image::DepthImage;
@@ -90,7 +92,14 @@ impl Raster {
         let frame = Frame::new(camera, z_near);
         let tiling = Tiling::new(camera.width, camera.height);
         transform_vertices(&frame, &camera.pose, self.mesh.positions(), verts);
-        let verts = &*verts;
+        let view = ChunkView {
+            frame: &frame,
+            pose: &camera.pose,
+            mesh: &self.mesh,
+            verts,
+            tiling,
+            stride,
+        };
         let chunks = self.mesh.num_triangles().div_ceil(TRI_CHUNK);
         bins.resize_with(chunks, Default::default);
         tmp.resize_with(chunks, Vec::new);
@@ -100,20 +109,7 @@ impl Raster {
             .zip(bins.par_iter_mut())
             .zip(tmp.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((tris, bin), tmp))| {
-                setup_chunk(
-                    &frame,
-                    &camera.pose,
-                    &self.mesh,
-                    verts,
-                    c * TRI_CHUNK,
-                    tris,
-                    tiling,
-                    stride,
-                    bin,
-                    tmp,
-                )
-            });
+            .for_each(|(c, ((tris, bin), tmp))| setup_chunk(&view, c * TRI_CHUNK, tris, bin, tmp));
         let bins = &bins[..chunks];
         Prepared {
             frame,
@@ -187,7 +183,7 @@ fn render_tile(p: &Prepared, t: usize, stride: u32, res: &Resolve, buf: &mut Til
     raster_tile_z(p, t, stride, &mut buf.key, &mut buf.id);
     let r = p.rect(t);
     let (u0, u1, v0, v1) = (r.u0 as usize, r.u1 as usize, r.v0 as usize, r.v1 as usize);
-    resolve_tile(res, u0, u1, v0, v1, &buf.key, &buf.id, &mut buf.list)
+    resolve_tile(res, (u0, u1, v0, v1), &buf.key, &buf.id, &mut buf.list)
 }
 
 crate::simd_dispatch! {
@@ -204,15 +200,12 @@ crate::simd_dispatch! {
     /// contraction: every level gives the same depths).
     fn resolve_tile(
         res: &Resolve,
-        u0: usize,
-        u1: usize,
-        v0: usize,
-        v1: usize,
+        rect: (usize, usize, usize, usize),
         key: &[f64],
         id: &[u32],
         list: &mut [u16]
     ) -> u64 {
-        resolve_tile_body(res, u0, u1, v0, v1, key, id, list)
+        resolve_tile_body(res, rect, key, id, list)
     }
 }
 

@@ -123,17 +123,13 @@ pub struct Resolve<'a> {
     pub out: &'a ImageOut,
 }
 
-/// Resolves tile `(u0, v0)` (pixels `u0..u1` by `v0..v1`) from its z-buffer (`key`, `id`,
+/// Resolves the tile `(u0, u1, v0, v1)` (pixels `u0..u1` by `v0..v1`) from its z-buffer (`key`, `id`,
 /// [`TILE`]-wide rows): every pixel of the tile is written, misses as `inf` and -1. `list`
 /// is scratch of `TILE * TILE` entries. Returns the number of covered pixels.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub fn resolve_tile_body(
     res: &Resolve,
-    u0: usize,
-    u1: usize,
-    v0: usize,
-    v1: usize,
+    (u0, u1, v0, v1): (usize, usize, usize, usize),
     key: &[f64],
     id: &[u32],
     list: &mut [u16],

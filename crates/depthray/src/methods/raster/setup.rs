@@ -226,19 +226,28 @@ pub fn setup_shape(
     if b[0] > b[1] || b[2] > b[3] {
         return None;
     }
-    shape(xs, ys, key, b, index, stride)
+    let (s, neg) = shape(xs, ys, b, index, stride)?;
+    Some((s, orient(key, neg)))
 }
 
-/// [`setup_shape`] from a non-empty centre box `b` (from [`centre_box`]).
+/// Corners 1 and 2 of `k` swapped when `neg` (as [`shape`] swaps them).
+#[inline(always)]
+fn orient<T: Copy>(k: [T; 3], neg: bool) -> [T; 3] {
+    let (k1, k2) = (k[1], k[2]);
+    [k[0], if neg { k2 } else { k1 }, if neg { k1 } else { k2 }]
+}
+
+/// [`setup_shape`] from a non-empty centre box `b` (from [`centre_box`]), without the keys:
+/// whether corners 1 and 2 were swapped comes back instead (see [`orient`]), so that keys
+/// are loaded only where they are used.
 #[inline(always)]
 fn shape(
     xs: [i32; 3],
     ys: [i32; 3],
-    key: [f64; 3],
     b: [i32; 4],
     index: u32,
     stride: u32,
-) -> Option<(Setup, [f64; 3])> {
+) -> Option<(Setup, bool)> {
     let [u0, u1, v0, v1] = b;
     // No sampled row (`row_stride`) in the box. The plane stays relative to the unrounded
     // v0, so keys do not depend on the stride.
@@ -251,16 +260,10 @@ fn shape(
         return None;
     }
     // Corners 1 and 2 swapped when the area is negative, by selects: the orientation of a
-    // mesh's triangles in a view is as good as random, a branch on it mispredicted half the
-    // time.
+    // mesh's triangles in a view is as good as random, a branch on it would mispredict about
+    // half the time.
     let neg = area2 < 0;
-    let pick = |v: [i32; 3]| {
-        let (v1, v2) = (v[1], v[2]);
-        [v[0], if neg { v2 } else { v1 }, if neg { v1 } else { v2 }]
-    };
-    let (x, y) = (pick(xs), pick(ys));
-    let (k1, k2) = (key[1], key[2]);
-    let k = [key[0], if neg { k2 } else { k1 }, if neg { k1 } else { k2 }];
+    let (x, y) = (orient(xs, neg), orient(ys, neg));
     Some((
         Setup {
             x,
@@ -272,7 +275,7 @@ fn shape(
             v1: v1 as u16,
             index,
         },
-        k,
+        neg,
     ))
 }
 
@@ -440,41 +443,48 @@ fn box_lanes(frame: &Frame, v: &[[i32; 2]], block: &[[u32; 3]; BOX_LANES]) -> Bo
     out
 }
 
+/// What every chunk of a view's setup pass shares.
+pub struct ChunkView<'a> {
+    pub frame: &'a Frame,
+    pub pose: &'a Pose,
+    pub mesh: &'a Mesh,
+    pub verts: &'a Vertices,
+    pub tiling: Tiling,
+    pub stride: u32,
+}
+
 crate::simd_dispatch! {
-    /// Sets up and bins triangles `first..first + tris.len()` of `mesh` into `bins`, reusing
-    /// its buffers (`tmp` holds the large survivors in triangle order before the counting
-    /// sort). Compiled per SIMD level (integer and f64 operations only, no FMA contraction:
-    /// every level gives the same setups and fragments).
+    /// Sets up and bins triangles `first..first + tris.len()` of the mesh into `bins`,
+    /// reusing its buffers (`tmp` holds the large survivors in triangle order before the
+    /// counting sort). Compiled per SIMD level (integer and f64 operations only, no FMA
+    /// contraction: every level gives the same setups and fragments).
     pub fn setup_chunk(
-        frame: &Frame,
-        pose: &Pose,
-        mesh: &Mesh,
-        verts: &Vertices,
+        view: &ChunkView,
         first: usize,
         tris: &[[u32; 3]],
-        tiling: Tiling,
-        stride: u32,
         bins: &mut Bins,
         tmp: &mut Vec<Setup>
     ) -> () {
-        setup_chunk_body(frame, pose, mesh, verts, first, tris, tiling, stride, bins, tmp)
+        setup_chunk_body(view, first, tris, bins, tmp)
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn setup_chunk_body(
-    frame: &Frame,
-    pose: &Pose,
-    mesh: &Mesh,
-    verts: &Vertices,
+    view: &ChunkView,
     first: usize,
     tris: &[[u32; 3]],
-    tiling: Tiling,
-    stride: u32,
     bins: &mut Bins,
     tmp: &mut Vec<Setup>,
 ) {
+    let ChunkView {
+        frame,
+        pose,
+        mesh,
+        verts,
+        tiling,
+        stride,
+    } = *view;
     tmp.clear();
     let mut frags = FragOut {
         buf: &mut bins.tmp_frags,
@@ -511,26 +521,26 @@ fn setup_chunk_body(
             let kept = |l: usize| {
                 let p = full[l].map(|k| v[k as usize]);
                 let (xs, ys) = (p.map(|q| q[0]), p.map(|q| q[1]));
-                let key = full[l].map(|k| vkey[k as usize]);
                 let b = [bb.u0[l], bb.u1[l], bb.v0[l], bb.v1[l]];
-                shape(xs, ys, key, b, (base + l) as u32, stride)
+                shape(xs, ys, b, (base + l) as u32, stride)
             };
-            // Small and large triangles in separate loops: a branch between them per
-            // triangle mispredicted (a fifth of the Dragon's survivors at 1024² are large).
+            let keys = |l: usize, neg: bool| orient(full[l].map(|k| vkey[k as usize]), neg);
+            // Small and large triangles in separate loops, not a branch per triangle (a fifth
+            // of the Dragon's survivors at 1024² are large, in no order).
             let mut m = bb.small & valid;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                if let Some((s, k)) = kept(l) {
-                    small_fragments(frame, tiling, stride, s, k, &mut frags);
+                if let Some((s, neg)) = kept(l) {
+                    small_fragments(frame, tiling, stride, s, || keys(l, neg), &mut frags);
                 }
             }
             let mut m = bb.some & !bb.small & valid;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                if let Some((mut s, k)) = kept(l) {
-                    set_plane(frame, &mut s, k);
+                if let Some((mut s, neg)) = kept(l) {
+                    set_plane(frame, &mut s, keys(l, neg));
                     tmp.push(s);
                 }
             }
@@ -555,7 +565,7 @@ fn setup_chunk_body(
                             && s.u0 / tl == s.u1 / tl
                             && s.v0 / tl == s.v1 / tl
                         {
-                            small_fragments(frame, tiling, stride, s, k, &mut frags);
+                            small_fragments(frame, tiling, stride, s, || k, &mut frags);
                         } else {
                             set_plane(frame, &mut s, k);
                             tmp.push(s);
@@ -602,14 +612,15 @@ impl FragOut<'_> {
 }
 
 /// A small triangle (box of at most [`SMALL_CENTRES`] centres in one tile; depth plane not
-/// yet set, `k` its keys in corner order) rasterized at once into fragments.
+/// yet set, `keys()` its keys in corner order, loaded only if a centre is covered: most small
+/// survivors cover none) rasterized at once into fragments.
 #[inline(always)]
 fn small_fragments(
     frame: &Frame,
     tiling: Tiling,
     stride: u32,
     mut s: Setup,
-    k: [f64; 3],
+    keys: impl FnOnce() -> [f64; 3],
     frags: &mut FragOut,
 ) {
     let tl = TILE as u16;
@@ -619,9 +630,12 @@ fn small_fragments(
     // (0..2, 1), (0, 2..4) from the box's first centre — every box of at most four centres
     // lies among them — by additions of the steps (the integers `raster` reaches
     // incrementally; the steps are shifts, `one` being 2^sub_bits); keys in `raster`'s order
-    // of operations. Dead end: evaluating only the box's centres, (du, dv) from a table per
+    // of operations. Dead ends: evaluating only the box's centres, (du, dv) from a table per
     // box width, took vectorised 64-bit multiplications (emulated without AVX-512 DQ) and
-    // cost a quarter of the setup pass.
+    // cost a quarter of the setup pass; a 4x4 grid of `i32` edge functions (the form of
+    // `tile::raster_pairs`) taking boxes of up to 4x4 centres into this path made the Dragon
+    // at 1024² slower, 47 -> 53 ms CPU at one thread (58 ms with the grid vectorised): the
+    // extra fragments and the per-fragment loop cost more than the tile pass they saved.
     const DU: [u32; 8] = [0, 1, 2, 3, 0, 1, 0, 0];
     const DV: [u32; 8] = [0, 0, 0, 0, 1, 1, 2, 3];
     let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
@@ -661,8 +675,8 @@ fn small_fragments(
             }
         }
     }
-    // The candidates in the box, by its width and height (a table: as a `match`, an
-    // indirect jump that mispredicted).
+    // The candidates in the box, by its width and height (a table: a `match` compiled to an
+    // indirect jump).
     const IN_BOX: [[u8; 4]; 4] = [
         [0b0000_0001, 0b0001_0001, 0b0101_0001, 0b1101_0001], // width 1, height 1..=4
         [0b0000_0011, 0b0011_0011, 0, 0],
@@ -673,11 +687,11 @@ fn small_fragments(
     // Dead end: branch-free from here (the plane computed even when no centre is covered,
     // a fragment stored for each of the box's centres and the count advanced only for
     // covered ones) saved a third of the setup pass's mispredicted branches but added a
-    // quarter to its instructions (`callgrind --branch-sim`, Dragon 1024²): slower.
+    // quarter to its instructions (`callgrind --branch-sim`, Dragon 1024²): no faster.
     if hit == 0 {
         return;
     }
-    set_plane(frame, &mut s, k);
+    set_plane(frame, &mut s, keys());
     let tile = ty as u32 * tiling.tiles_x as u32 + tx as u32;
     let [c, a, b] = s.plane;
     let local0 = (s.v0 as u32 % TILE as u32) * TILE as u32 + s.u0 as u32 % TILE as u32;
@@ -732,14 +746,21 @@ fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
     let start = &mut bins.start;
     start.clear();
     start.resize(n + 1, 0);
-    let tiles_of = |s: &Setup| {
-        let (tx0, tx1) = (s.u0 as usize / tl, s.u1 as usize / tl);
-        let (ty0, ty1) = (s.v0 as usize / tl, s.v1 as usize / tl);
-        (ty0..=ty1).flat_map(move |ty| (tx0..=tx1).map(move |tx| ty * tiling.tiles_x + tx))
+    // Tiles `[tx0, tx1] x [ty0, ty1]` of a setup; most have one.
+    let tiles = |s: &Setup| {
+        (
+            s.u0 as usize / tl,
+            s.u1 as usize / tl,
+            s.v0 as usize / tl,
+            s.v1 as usize / tl,
+        )
     };
-    for s in tmp.iter() {
-        for t in tiles_of(s) {
-            start[t + 1] += 1;
+    for s in tmp {
+        let (tx0, tx1, ty0, ty1) = tiles(s);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                start[ty * tiling.tiles_x + tx + 1] += 1;
+            }
         }
     }
     for t in 0..n {
@@ -754,10 +775,14 @@ fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
             bins.setups.resize(total, *first);
         }
     }
-    for s in tmp.iter() {
-        for t in tiles_of(s) {
-            bins.setups[bins.cursor[t] as usize] = *s;
-            bins.cursor[t] += 1;
+    for s in tmp {
+        let (tx0, tx1, ty0, ty1) = tiles(s);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                let t = ty * tiling.tiles_x + tx;
+                bins.setups[bins.cursor[t] as usize] = *s;
+                bins.cursor[t] += 1;
+            }
         }
     }
 }

@@ -178,24 +178,24 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
                 cover[l] = ((e[0][l] | e[1][l] | e[2][l] | !valid) >> 32) as i32;
                 key[l] = row_key + a * du[l];
             }
-            // Always: a test for an empty segment mispredicted more than it saved.
+            // Always: skipping empty segments measured no faster (Bunny 1024²).
             sink.span(row + (u - r.u0) as usize, &cover, &key, s.index);
             u += L as i64;
             if u >= ub {
                 break;
             }
-            for k in 0..3 {
-                for l in 0..L {
-                    e[k][l] = e[k][l].wrapping_add(step_seg[k]);
+            for (ek, &step) in e.iter_mut().zip(&step_seg) {
+                for el in ek.iter_mut() {
+                    *el = el.wrapping_add(step);
                 }
             }
             for d in du.iter_mut() {
                 *d += L as f64;
             }
         }
-        for k in 0..3 {
-            for l in 0..L {
-                e_row[k][l] = e_row[k][l].wrapping_add(step_v[k]);
+        for (ek, &step) in e_row.iter_mut().zip(&step_v) {
+            for el in ek.iter_mut() {
+                *el = el.wrapping_add(step);
             }
         }
         v += st;
