@@ -84,7 +84,10 @@
 //! wait on memory: a tile-coherent triangle order, made once per mesh, would help but costs a
 //! copy of the mesh), then the large-triangle raster and the resolve (~15% each); the targets
 //! of the issue (Dragon 1024² at most 20 ms on 2 threads, Bunny well under 10 ms) could not be
-//! checked on the loaded machine, where 2 threads ran on about one core.
+//! checked on the loaded machine, where 2 threads ran on about one core. Against the faster
+//! `bvh` of main at 9a26b97 (8-wide nodes, cheaper packets; this raster on top, same runs,
+//! load 4–5): Dragon 1024² 47–64 ms vs `bvh` 49–62 ms, a tie; Bunny 1024² 17–23 vs 25–30 ms;
+//! Dragon 256² 16.2–17.7 vs 18.0–19.0 ms a view.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
