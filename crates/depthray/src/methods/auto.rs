@@ -2,18 +2,24 @@
 //! the image size and the number of views, with a cost model measured on this project's
 //! benchmark machine (2-core AMD EPYC, both threads; `depthray bench`).
 //!
-//! Model (seconds, both threads), fitted to `depthray bench` on the Bunny and the Dragon at
-//! 256² and 1024² (BENCHMARKS.md):
+//! Model (seconds, both threads), fitted (least squares on relative error) to `depthray bench`
+//! on the Bunny and the Dragon at 256² and 1024² (BENCHMARKS.md, the run of 12:31), with
+//! `M = min(T, P)`:
 //!
 //! - `bvh` = [`BVH_BUILD_PER_TRIANGLE`] × T + views × ([`BVH_PER_TRIANGLE_VIEW`] × T +
-//!   [`BVH_PER_RAY`] × P) — the per-view term in T is real: at low resolutions the rays of a
-//!   packet diverge and visit many small nodes;
-//! - `raster` = views × ([`RASTER_PER_TRIANGLE`] × T + [`RASTER_PER_PIXEL`] × P).
+//!   [`BVH_PER_RAY`] × P + [`BVH_PER_MIN`] × M);
+//! - `raster` = views × ([`RASTER_PER_TRIANGLE`] × T + [`RASTER_PER_PIXEL`] × P +
+//!   [`RASTER_PER_MIN`] × M).
 //!
-//! With these, one or a few views rasterise, and the BVH pays off only for many views of a mesh
-//! with several triangles per pixel (e.g. more than ~110 views of the Dragon at 128²). On one
-//! thread the BVH's per-view cost is relatively lower (Dragon 256²: 20 ms against 27 ms); the
-//! model is for all cores, the default.
+//! `M` stands for the triangles big enough to reach pixel centres: when pixels are larger than
+//! triangles most triangles cover no centre (`raster` drops them after a box test; the BVH's
+//! leaves hold several per ray), when they are smaller each triangle costs a full setup and
+//! its own leaf visits. Without it the fit was off by 40 % for `raster` on the Dragon at
+//! 1024². The fit's worst error on the four jobs is 9 % (`bvh`) and 11 % (`raster`).
+//!
+//! With these, `raster` wins every job of the benchmark, and the BVH pays off only for many
+//! views of a dense mesh at high resolution (about 100 views of the Dragon at 1024², where its
+//! per-view cost is 2 ms lower and its 0.19 s build is amortised).
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
@@ -24,16 +30,20 @@
 
 use super::Method;
 
-/// Seconds per triangle of a BVH build (Dragon: 0.18–0.20 s / 871k).
+/// Seconds per triangle of a BVH build (Dragon: 0.18 s / 871k).
 pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.22e-6;
-/// Seconds per triangle per view of BVH tracing (the intercept of time against pixels).
-pub const BVH_PER_TRIANGLE_VIEW: f64 = 9e-9;
+/// Seconds per triangle per view of BVH tracing.
+pub const BVH_PER_TRIANGLE_VIEW: f64 = 8.8e-9;
 /// Seconds per ray of BVH tracing.
-pub const BVH_PER_RAY: f64 = 28e-9;
-/// Seconds per triangle of rasterising one view (transform, setup, binning).
-pub const RASTER_PER_TRIANGLE: f64 = 11e-9;
+pub const BVH_PER_RAY: f64 = 10.5e-9;
+/// Seconds per `min(triangles, pixels)` of BVH tracing.
+pub const BVH_PER_MIN: f64 = 11.3e-9;
+/// Seconds per triangle of rasterising one view (transform, box test).
+pub const RASTER_PER_TRIANGLE: f64 = 5.7e-9;
 /// Seconds per pixel of rasterising one view (coverage, depth test, final ray test).
-pub const RASTER_PER_PIXEL: f64 = 22e-9;
+pub const RASTER_PER_PIXEL: f64 = 5.6e-9;
+/// Seconds per `min(triangles, pixels)` of rasterising one view (setup, binning, fragments).
+pub const RASTER_PER_MIN: f64 = 22.6e-9;
 /// Relative margin within which `bvh` is preferred over `raster`.
 pub const PREFER_BVH_WITHIN: f64 = 0.1;
 
@@ -60,8 +70,10 @@ pub fn estimates(triangles: usize, plan: &Plan) -> (f64, f64) {
     let t = triangles.max(1) as f64;
     let p = plan.width as f64 * plan.height as f64;
     let v = plan.views.max(1) as f64;
-    let bvh = BVH_BUILD_PER_TRIANGLE * t + v * (BVH_PER_TRIANGLE_VIEW * t + BVH_PER_RAY * p);
-    let raster = v * (RASTER_PER_TRIANGLE * t + RASTER_PER_PIXEL * p);
+    let m = t.min(p);
+    let bvh = BVH_BUILD_PER_TRIANGLE * t
+        + v * (BVH_PER_TRIANGLE_VIEW * t + BVH_PER_RAY * p + BVH_PER_MIN * m);
+    let raster = v * (RASTER_PER_TRIANGLE * t + RASTER_PER_PIXEL * p + RASTER_PER_MIN * m);
     (bvh, raster)
 }
 
@@ -88,15 +100,16 @@ mod tests {
     }
 
     #[test]
-    fn few_views_rasterise_many_views_of_a_dense_mesh_amortise_the_bvh() {
+    fn few_views_rasterise_many_big_views_of_a_dense_mesh_amortise_the_bvh() {
         let dragon = 871_414;
         assert_eq!(choose(dragon, &plan(1, 256)), Method::Raster);
         assert_eq!(choose(dragon, &plan(20, 256)), Method::Raster);
-        assert_eq!(choose(dragon, &plan(500, 128)), Method::Bvh);
+        assert_eq!(choose(dragon, &plan(4, 1024)), Method::Raster);
+        assert_eq!(choose(dragon, &plan(200, 1024)), Method::Bvh);
         let (b, r) = estimates(dragon, &plan(20, 256));
-        // Within a factor two of what `depthray bench` measured (0.35 s and 0.24 s).
+        // Within a factor two of what `depthray bench` measured (0.37 s and 0.15 s).
         assert!(
-            (0.17..0.7).contains(&b) && (0.12..0.48).contains(&r),
+            (0.18..0.74).contains(&b) && (0.075..0.3).contains(&r),
             "{b} {r}"
         );
     }
