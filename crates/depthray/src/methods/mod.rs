@@ -216,14 +216,34 @@ impl Scene {
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (0 = all cores).
+///
+/// Pools are made once per thread count and kept for the process: starting a pool per render
+/// cost a thread start and cold workers on every call (a tenth of a 2 ms view).
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Result<R> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
     if threads == 0 {
         return Ok(f());
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?;
+    let pool = {
+        let mut pools = POOLS
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        match pools.get(&threads) {
+            Some(p) => p.clone(),
+            None => {
+                let p = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?;
+                let p = Arc::new(p);
+                pools.insert(threads, p.clone());
+                p
+            }
+        }
+    };
     Ok(pool.install(f))
 }
 
