@@ -44,9 +44,12 @@ pub const MAX_LEAF: usize = 8;
 /// bottom levels hold most of the nodes, and a packet tests a leaf triangle for all its rays
 /// in one kernel, so small leaves gain little. Measured on the Dragon: binary nodes 959k ->
 /// 576k, SAH cost 49.1 -> 50.2, build CPU time about -15 %; render-time differences stayed
-/// within the noise of the shared machine.
+/// within the noise of the shared machine. Later, with the traversal of this session
+/// (instructions per 1024² view, callgrind): 8 gave 8 % more on the Dragon and 15 % more on the
+/// Bunny; 2 gave the same on the Dragon and 6 % less on the Bunny, for a slower build.
 pub const MIN_LEAF: usize = 4;
-/// SAH cost of visiting a node, relative to one ray–triangle test.
+/// SAH cost of visiting a node, relative to one ray–triangle test. 0.5 and 2 changed the
+/// instructions per 1024² view by under 0.2 % (the leaf bounds decide most of the tree).
 pub const COST_NODE: f64 = 1.0;
 /// SAH cost of one ray–triangle test.
 pub const COST_TRIANGLE: f64 = 1.0;
