@@ -192,6 +192,9 @@ pub struct RayGrid {
     base: [f64; 3],
     /// The constant part of every ray: the origin (perspective) or the direction (orthographic).
     fixed: [f32; 3],
+    /// `x_c(u)^2` and `y_c(v)^2`, for [`RayGrid::distance_per_z`].
+    xx: Vec<f64>,
+    yy: Vec<f64>,
 }
 
 impl RayGrid {
@@ -214,12 +217,36 @@ impl RayGrid {
             Projection::Perspective => (true, p.z_axis, p.center),
             Projection::Orthographic => (false, p.center, p.z_axis),
         };
+        let xx = (0..camera.width)
+            .map(|u| {
+                let x = camera.pixel_to_camera_xy(u, 0).0;
+                x * x
+            })
+            .collect();
+        let yy = (0..camera.height)
+            .map(|v| {
+                let y = camera.pixel_to_camera_xy(0, v).1;
+                y * y
+            })
+            .collect();
         RayGrid {
             col: split(&xs),
             row: split(&ys),
             perspective,
             base: [base.x, base.y, base.z],
             fixed: fixed.as_f32().to_array(),
+            xx,
+            yy,
+        }
+    }
+
+    /// [`Camera::distance_per_z`], bit for bit.
+    #[inline(always)]
+    pub fn distance_per_z(&self, u: u32, v: u32) -> f64 {
+        if self.perspective {
+            (self.xx[u as usize] + self.yy[v as usize] + 1.0).sqrt()
+        } else {
+            1.0
         }
     }
 
@@ -541,6 +568,10 @@ mod tests {
                     }
                 }
                 for u in 0..cam.width {
+                    assert_eq!(
+                        grid.distance_per_z(u, v).to_bits(),
+                        cam.distance_per_z(u, v).to_bits()
+                    );
                     let (a, b) = (grid.ray(u, v), cam.ray(u, v));
                     assert_eq!(
                         a.origin.to_array().map(f32::to_bits),

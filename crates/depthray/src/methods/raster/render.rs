@@ -8,7 +8,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::frame::Frame;
-use super::resolve::{resolve_tile_body, ImageOut, Rays, Resolve};
+use super::resolve::{resolve_tile_body, ImageOut, Resolve};
 use super::setup::{
     setup_chunk, transform_vertices, Bins, ChunkView, Setup, Tiling, Vertices, TILE,
 };
@@ -39,7 +39,6 @@ struct Scratch {
     verts: Vertices,
     bins: Vec<Bins>,
     tmp: Vec<Vec<Setup>>,
-    rays: Rays,
 }
 
 /// One view, set up and binned.
@@ -218,14 +217,9 @@ impl Renderer for Raster {
         let stride = opts.row_stride.max(1);
         let t0 = Instant::now();
         let mut sc = self.take_scratch();
-        let Scratch {
-            verts,
-            bins,
-            tmp,
-            rays,
-        } = &mut sc;
+        let Scratch { verts, bins, tmp } = &mut sc;
         let p = self.prepare(camera, stride, verts, bins, tmp);
-        rays.fill(camera);
+        let rays = &camera.ray_grid();
         let prepare_s = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();

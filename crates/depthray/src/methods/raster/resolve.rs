@@ -18,87 +18,11 @@
 
 use super::frame::Frame;
 use super::setup::{prefetch, TILE};
-use crate::camera::{Camera, Projection, Ray};
-use crate::geom::{DVec3, Vec3};
+use crate::camera::{Ray, RayGrid};
+use crate::geom::Vec3;
 use crate::image::DepthKind;
 use crate::intersect::PreparedRay;
 use crate::mesh::Mesh;
-
-/// Per-column and per-row parts of [`Camera::ray`] and [`Camera::distance_per_z`], so that a
-/// pixel's ray costs three additions: the same f64 operations in the same order, so the same
-/// bits.
-#[derive(Default)]
-pub struct Rays {
-    perspective: bool,
-    /// Perspective: `x_axis * xc(u)`; orthographic: `center + x_axis * xc(u)`.
-    col: Vec<DVec3>,
-    /// `y_axis * yc(v)`.
-    row: Vec<DVec3>,
-    /// `xc(u)^2`, `yc(v)^2`.
-    xx: Vec<f64>,
-    yy: Vec<f64>,
-    /// Perspective: `z_axis`; orthographic: unused.
-    z_axis: DVec3,
-    /// Perspective: the origin of every ray; orthographic: the direction of every ray.
-    fixed: Vec3,
-}
-
-impl Rays {
-    pub fn fill(&mut self, camera: &Camera) {
-        let p = &camera.pose;
-        self.perspective = camera.projection == Projection::Perspective;
-        let xc = (0..camera.width).map(|u| camera.pixel_to_camera_xy(u, 0).0);
-        let yc = (0..camera.height).map(|v| camera.pixel_to_camera_xy(0, v).1);
-        self.col.clear();
-        self.xx.clear();
-        for x in xc {
-            self.col.push(if self.perspective {
-                p.x_axis * x
-            } else {
-                p.center + p.x_axis * x
-            });
-            self.xx.push(x * x);
-        }
-        self.row.clear();
-        self.yy.clear();
-        for y in yc {
-            self.row.push(p.y_axis * y);
-            self.yy.push(y * y);
-        }
-        self.z_axis = p.z_axis;
-        self.fixed = if self.perspective {
-            p.center.as_f32()
-        } else {
-            p.z_axis.as_f32()
-        };
-    }
-
-    /// `camera.ray(u, v)`.
-    #[inline(always)]
-    fn ray(&self, u: usize, v: usize) -> Ray {
-        if self.perspective {
-            Ray {
-                origin: self.fixed,
-                dir: (self.col[u] + self.row[v] + self.z_axis).as_f32(),
-            }
-        } else {
-            Ray {
-                origin: (self.col[u] + self.row[v]).as_f32(),
-                dir: self.fixed,
-            }
-        }
-    }
-
-    /// `camera.distance_per_z(u, v)`.
-    #[inline(always)]
-    fn distance_per_z(&self, u: usize, v: usize) -> f64 {
-        if self.perspective {
-            (self.xx[u] + self.yy[v] + 1.0).sqrt()
-        } else {
-            1.0
-        }
-    }
-}
 
 /// The output image, written tile by tile from several threads.
 pub struct ImageOut {
@@ -118,7 +42,7 @@ unsafe impl Send for ImageOut {}
 pub struct Resolve<'a> {
     pub frame: &'a Frame,
     pub mesh: &'a Mesh,
-    pub rays: &'a Rays,
+    pub rays: &'a RayGrid,
     pub depth: DepthKind,
     pub out: &'a ImageOut,
 }
@@ -196,7 +120,7 @@ pub fn resolve_tile_body(
             q = res.mesh.corners(tri as usize);
             last = tri;
         }
-        let ray = rays.ray(u, v);
+        let ray = rays.ray(u as u32, v as u32);
         let hit = intersect(&ray, q);
         // If the 3D test misses the triangle the 2D test chose (a tie on its edge), the
         // interpolated depth stands in — unless it is not a usable depth (coordinates near
@@ -210,7 +134,9 @@ pub fn resolve_tile_body(
         // `depth_value`.
         let depth = match res.depth {
             DepthKind::Z => t,
-            DepthKind::Distance => ((t as f64 * rays.distance_per_z(u, v)) as f32).min(f32::MAX),
+            DepthKind::Distance => {
+                ((t as f64 * rays.distance_per_z(u as u32, v as u32)) as f32).min(f32::MAX)
+            }
         };
         let i = v * out.width + u;
         debug_assert!(u < out.width && v < out.height);
