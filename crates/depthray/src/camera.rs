@@ -69,6 +69,15 @@ pub struct Pose {
 }
 
 impl Pose {
+    /// The camera at the world origin with its axes on the world's: looking along +z, x right,
+    /// y down.
+    pub const IDENTITY: Pose = Pose {
+        x_axis: DVec3::new(1.0, 0.0, 0.0),
+        y_axis: DVec3::new(0.0, 1.0, 0.0),
+        z_axis: DVec3::new(0.0, 0.0, 1.0),
+        center: DVec3::new(0.0, 0.0, 0.0),
+    };
+
     /// OpenCV look-at: z towards `target`, x = z × up (right), y = z × x (down).
     pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> Result<Pose> {
         let z = (target - eye).normalized();

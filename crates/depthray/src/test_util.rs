@@ -5,6 +5,17 @@ use std::path::PathBuf;
 use crate::geom::DVec3;
 use crate::mesh::Mesh;
 
+/// An OpenCV look-at pose from `eye` towards `target` with world +y up (panics if `eye` and
+/// `target` are on one vertical line).
+pub fn look(eye: [f64; 3], target: [f64; 3]) -> crate::camera::Pose {
+    crate::camera::Pose::look_at(
+        DVec3::from_array(eye),
+        DVec3::from_array(target),
+        DVec3::new(0.0, 1.0, 0.0),
+    )
+    .unwrap()
+}
+
 /// An axis-aligned square `[-h, h]^2` in the plane `z = z0`, two triangles.
 pub fn square(h: f32, z0: f32) -> Mesh {
     Mesh::new(

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use depthray::geom::DVec3;
 use depthray::methods::Exactness;
 use depthray::test_util::{
-    cameras_inside, cuboid, icosphere, perturbed_icosphere, square, stairs, unit_cube,
+    cameras_inside, cuboid, icosphere, look, perturbed_icosphere, square, stairs, unit_cube,
 };
 use depthray::views::ViewPreset;
 use depthray::{
@@ -21,15 +21,6 @@ fn render(mesh: &Arc<Mesh>, method: Method, cam: &Camera, depth: DepthKind) -> D
         row_stride: 1,
     };
     scene.render(cam, &opts).unwrap().image
-}
-
-fn look(eye: [f64; 3], target: [f64; 3]) -> Pose {
-    Pose::look_at(
-        DVec3::from_array(eye),
-        DVec3::from_array(target),
-        DVec3::new(0.0, 1.0, 0.0),
-    )
-    .unwrap()
 }
 
 /// Every exact method gives naive's image bit for bit: same hit mask, same triangle, same depth.
@@ -61,13 +52,7 @@ fn assert_same_as_naive(mesh: &Arc<Mesh>, cam: &Camera, what: &str) {
 fn square_at_known_distance_perspective_and_orthographic() {
     // Camera at the origin looking along +z (OpenCV), the square at z = 4 fills the middle.
     let mesh = Arc::new(square(1.0, 4.0));
-    let pose = Pose::from_matrix([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
-    .unwrap();
+    let pose = Pose::IDENTITY;
     let persp = Camera::perspective_fov(64, 48, 60.0, pose).unwrap();
     let ortho = Camera::orthographic(64, 48, -2.0, 2.0, -1.5, 1.5, pose).unwrap();
     for cam in [persp, ortho] {

@@ -11,10 +11,9 @@
 
 use std::sync::Arc;
 
-use depthray::geom::DVec3;
 use depthray::methods::Exactness;
 use depthray::test_util::{
-    agreement_views, cameras_inside, coverage_tally, cuboid, icosphere, perturbed_icosphere,
+    agreement_views, cameras_inside, coverage_tally, cuboid, icosphere, look, perturbed_icosphere,
     shared_mesh_files, shared_meshes_dir, square, stairs, CoverageTally, EDGE_TOL_PX,
 };
 use depthray::views::ViewPreset;
@@ -86,15 +85,6 @@ fn tally(
         }
     }
     coverage_tally(mesh, cam, stride, naive, raster, 0.0, EDGE_TOL_PX, what)
-}
-
-fn look(eye: [f64; 3], target: [f64; 3]) -> Pose {
-    Pose::look_at(
-        DVec3::from_array(eye),
-        DVec3::from_array(target),
-        DVec3::new(0.0, 1.0, 0.0),
-    )
-    .unwrap()
 }
 
 #[test]
@@ -188,13 +178,7 @@ fn triangles_through_the_camera_plane_give_no_garbage() {
         )
         .unwrap(),
     );
-    let identity = Pose::from_matrix([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
-    .unwrap();
+    let identity = Pose::IDENTITY;
     let mut total = CoverageTally::default();
     for fov in [40.0, 90.0, 150.0] {
         let cam = Camera::perspective_fov(64, 48, fov, identity).unwrap();

@@ -8,16 +8,6 @@ use depthray::test_util::{hash01, icosphere, unit_cube};
 use depthray::views::ViewPreset;
 use depthray::{Camera, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene};
 
-fn identity() -> Pose {
-    Pose::from_matrix([
-        [1.0, 0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
-    .unwrap()
-}
-
 fn raster(mesh: &Arc<Mesh>, cam: &Camera, depth: DepthKind) -> depthray::DepthImage {
     Scene::new(mesh.clone(), Method::Raster)
         .unwrap()
@@ -80,7 +70,7 @@ fn top_left_rule_covers_each_centre_once_vertices_on_centres() {
     // Orthographic, one world unit per pixel, origin at the image corner: the grid's vertices
     // sit exactly on pixel centres (u + 0.5, v + 0.5), so centres lie on vertices shared by up
     // to 8 triangles and on horizontal, vertical and diagonal shared edges.
-    let cam = Camera::orthographic(40, 36, 0.0, 40.0, 0.0, 36.0, identity()).unwrap();
+    let cam = Camera::orthographic(40, 36, 0.0, 40.0, 0.0, 36.0, Pose::IDENTITY).unwrap();
     for step in [1usize, 2, 3] {
         let n = 30 / step;
         let mesh = grid(n, |i, j| {
@@ -100,7 +90,7 @@ fn top_left_rule_covers_each_centre_once_vertices_on_centres() {
 #[test]
 fn top_left_rule_covers_each_centre_once_jittered_perspective() {
     // Jittered shared vertices, some snapped onto pixel centres, seen in perspective.
-    let cam = Camera::perspective_fov(48, 48, 50.0, identity()).unwrap();
+    let cam = Camera::perspective_fov(48, 48, 50.0, Pose::IDENTITY).unwrap();
     let n = 24;
     let mesh = grid(n, |i, j| {
         let h = |s: u64| hash01((j * 97 + i) as u64 * 3 + s) as f32 - 0.5;
@@ -263,6 +253,6 @@ fn stats_and_row_sampling() {
 #[test]
 fn empty_mesh() {
     let mesh = Arc::new(Mesh::new(vec![], vec![]).unwrap());
-    let cam = Camera::perspective_fov(8, 8, 40.0, identity()).unwrap();
+    let cam = Camera::perspective_fov(8, 8, 40.0, Pose::IDENTITY).unwrap();
     assert_eq!(raster(&mesh, &cam, DepthKind::Z).hit_count(), 0);
 }

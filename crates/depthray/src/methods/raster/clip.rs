@@ -80,13 +80,7 @@ mod tests {
     use crate::camera::{Camera, Pose};
 
     fn frame() -> Frame {
-        let pose = Pose::from_matrix([
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ])
-        .unwrap();
+        let pose = Pose::IDENTITY;
         Frame::new(&Camera::perspective_fov(64, 64, 60.0, pose).unwrap(), 1e-3)
     }
 
