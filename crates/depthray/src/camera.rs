@@ -209,43 +209,33 @@ pub struct RayGrid {
 impl RayGrid {
     fn new(camera: &Camera) -> RayGrid {
         let p = &camera.pose;
-        let xs: Vec<DVec3> = (0..camera.width)
-            .map(|u| p.x_axis * camera.pixel_to_camera_xy(u, 0).0)
+        let xc: Vec<f64> = (0..camera.width)
+            .map(|u| camera.pixel_to_camera_xy(u, 0).0)
             .collect();
-        let ys: Vec<DVec3> = (0..camera.height)
-            .map(|v| p.y_axis * camera.pixel_to_camera_xy(0, v).1)
+        let yc: Vec<f64> = (0..camera.height)
+            .map(|v| camera.pixel_to_camera_xy(0, v).1)
             .collect();
-        let split = |v: &[DVec3]| -> [Vec<f64>; 3] {
+        // Axis `a` of `axis * c` for every `c`: the products `Camera::ray` forms.
+        let terms = |axis: DVec3, cs: &[f64]| -> [Vec<f64>; 3] {
+            let t: Vec<DVec3> = cs.iter().map(|&c| axis * c).collect();
             [
-                v.iter().map(|a| a.x).collect(),
-                v.iter().map(|a| a.y).collect(),
-                v.iter().map(|a| a.z).collect(),
+                t.iter().map(|a| a.x).collect(),
+                t.iter().map(|a| a.y).collect(),
+                t.iter().map(|a| a.z).collect(),
             ]
         };
         let (perspective, base, fixed) = match camera.projection {
             Projection::Perspective => (true, p.z_axis, p.center),
             Projection::Orthographic => (false, p.center, p.z_axis),
         };
-        let xx = (0..camera.width)
-            .map(|u| {
-                let x = camera.pixel_to_camera_xy(u, 0).0;
-                x * x
-            })
-            .collect();
-        let yy = (0..camera.height)
-            .map(|v| {
-                let y = camera.pixel_to_camera_xy(0, v).1;
-                y * y
-            })
-            .collect();
         RayGrid {
-            col: split(&xs),
-            row: split(&ys),
+            col: terms(p.x_axis, &xc),
+            row: terms(p.y_axis, &yc),
             perspective,
             base: [base.x, base.y, base.z],
             fixed: fixed.as_f32().to_array(),
-            xx,
-            yy,
+            xx: xc.iter().map(|x| x * x).collect(),
+            yy: yc.iter().map(|y| y * y).collect(),
         }
     }
 
@@ -264,11 +254,11 @@ impl RayGrid {
         self.perspective
     }
 
-    /// The varying part of pixel (u, v)'s ray along `axis`: its direction (perspective) or
-    /// origin (orthographic). `(x + y) + z` and `(c + x) + y` are `Camera::ray`'s sums.
+    /// The varying part of a ray along `axis` from its column term `x` and row term `y`: the
+    /// direction (perspective) or the origin (orthographic). `(x + y) + z` and `(c + x) + y`
+    /// are `Camera::ray`'s sums.
     #[inline(always)]
-    fn term(&self, axis: usize, u: usize, v: usize) -> f32 {
-        let (x, y) = (self.col[axis][u], self.row[axis][v]);
+    fn term(&self, axis: usize, x: f64, y: f64) -> f32 {
         (if self.perspective {
             x + y + self.base[axis]
         } else {
@@ -279,7 +269,8 @@ impl RayGrid {
     /// The ray through the centre of pixel (u, v), as [`Camera::ray`] gives it.
     #[inline(always)]
     pub fn ray(&self, u: u32, v: u32) -> Ray {
-        let t = |a| self.term(a, u as usize, v as usize);
+        let (u, v) = (u as usize, v as usize);
+        let t = |a: usize| self.term(a, self.col[a][u], self.row[a][v]);
         let varying = Vec3::new(t(0), t(1), t(2));
         let fixed = Vec3::from_array(self.fixed);
         if self.perspective {
@@ -307,12 +298,7 @@ impl RayGrid {
             let col = &self.col[a][u0..u0 + N];
             let y = self.row[a][v];
             for i in 0..N {
-                let x = col[i];
-                varying[a][i] = (if self.perspective {
-                    x + y + self.base[a]
-                } else {
-                    self.base[a] + x + y
-                }) as f32;
+                varying[a][i] = self.term(a, col[i], y);
                 fixed[a][i] = self.fixed[a];
             }
         }
