@@ -230,6 +230,13 @@ pub fn setup_shape(
     Some((s, orient(key, neg)))
 }
 
+/// No sampled row (`row_stride`) among the box's rows `v0..=v1`. (The plane stays relative
+/// to the unrounded `v0`, so keys do not depend on the stride.)
+#[inline(always)]
+fn no_sampled_row(v0: i32, v1: i32, stride: u32) -> bool {
+    stride > 1 && (v0 as u32).div_ceil(stride) * stride > v1 as u32
+}
+
 /// Corners 1 and 2 of `k` swapped when `neg` (as [`shape`] swaps them).
 #[inline(always)]
 fn orient<T: Copy>(k: [T; 3], neg: bool) -> [T; 3] {
@@ -249,9 +256,7 @@ fn shape(
     stride: u32,
 ) -> Option<(Setup, bool)> {
     let [u0, u1, v0, v1] = b;
-    // No sampled row (`row_stride`) in the box. The plane stays relative to the unrounded
-    // v0, so keys do not depend on the stride.
-    if stride > 1 && (v0 as u32).div_ceil(stride) * stride > v1 as u32 {
+    if no_sampled_row(v0, v1, stride) {
         return None;
     }
     let (x, y) = (xs.map(|c| c as i64), ys.map(|c| c as i64));
@@ -383,6 +388,9 @@ struct BoxBlock {
     u1: [i32; BOX_LANES],
     v0: [i32; BOX_LANES],
     v1: [i32; BOX_LANES],
+    /// The snapped corners, as gathered (`x[c][l]`: corner `c` of triangle `l`).
+    x: [[i32; BOX_LANES]; 3],
+    y: [[i32; BOX_LANES]; 3],
 }
 
 /// The centre boxes of `block`, as lane arrays (vectorised; indices clamped to the last
@@ -410,6 +418,8 @@ fn box_lanes(frame: &Frame, v: &[[i32; 2]], block: &[[u32; 3]; BOX_LANES]) -> Bo
         u1: [0; L],
         v0: [0; L],
         v1: [0; L],
+        x,
+        y,
     };
     let mut clipped = [false; L];
     let mut some = [false; L];
@@ -435,12 +445,22 @@ fn box_lanes(frame: &Frame, v: &[[i32; 2]], block: &[[u32; 3]; BOX_LANES]) -> Bo
             & ((v0 >> tb) == (v1 >> tb));
         (out.u0[l], out.u1[l], out.v0[l], out.v1[l]) = (u0, u1, v0, v1);
     }
-    for l in 0..L {
-        out.clipped |= (clipped[l] as u16) << l;
-        out.some |= (some[l] as u16) << l;
-        out.small |= (small[l] as u16) << l;
-    }
+    out.clipped = lane_mask(&clipped);
+    out.some = lane_mask(&some);
+    out.small = lane_mask(&small);
     out
+}
+
+/// Bit `l` set where `b[l]`. The bools as bytes, eight at a time, each moved to its bit by
+/// one multiplication (byte `j` times `2^(56 - 7j)` lands on bit `56 + j`; the other
+/// products fall on distinct lower bits, so nothing carries into the top byte). Dead end: a
+/// loop of shifts and ORs, which LLVM kept scalar (~50 instructions per mask of 16 lanes).
+#[inline(always)]
+fn lane_mask(b: &[bool; BOX_LANES]) -> u16 {
+    const SPREAD: u64 = 0x0102_0408_1020_4080;
+    let bytes = b.map(|x| x as u8);
+    let half = |h: &[u8]| u64::from_le_bytes(h.try_into().unwrap()).wrapping_mul(SPREAD) >> 56;
+    (half(&bytes[..8]) | half(&bytes[8..]) << 8) as u16
 }
 
 /// What every chunk of a view's setup pass shares.
@@ -518,31 +538,40 @@ fn setup_chunk_body(
                 (1u16 << block.len()) - 1
             };
             let base = first + bi * BOX_LANES;
-            let kept = |l: usize| {
-                let p = full[l].map(|k| v[k as usize]);
-                let (xs, ys) = (p.map(|q| q[0]), p.map(|q| q[1]));
-                let b = [bb.u0[l], bb.u1[l], bb.v0[l], bb.v1[l]];
-                shape(xs, ys, b, (base + l) as u32, stride)
-            };
             let keys = |l: usize, neg: bool| orient(full[l].map(|k| vkey[k as usize]), neg);
+            let cover = block_cover(frame, &bb);
+            // Lane `l`'s setup, corners oriented, plane not yet set.
+            let setup_of = |l: usize, neg: bool| Setup {
+                x: orient([bb.x[0][l], bb.x[1][l], bb.x[2][l]], neg),
+                y: orient([bb.y[0][l], bb.y[1][l], bb.y[2][l]], neg),
+                plane: [0.0; 3],
+                u0: bb.u0[l] as u16,
+                u1: bb.u1[l] as u16,
+                v0: bb.v0[l] as u16,
+                v1: bb.v1[l] as u16,
+                index: (base + l) as u32,
+            };
             // Small and large triangles in separate loops, not a branch per triangle (a fifth
             // of the Dragon's survivors at 1024² are large, in no order).
-            let mut m = bb.small & valid;
+            let mut m = cover.any & bb.small & valid;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                if let Some((s, neg)) = kept(l) {
-                    small_fragments(frame, tiling, stride, s, || keys(l, neg), &mut frags);
-                }
+                let neg = (cover.neg >> l) & 1 != 0;
+                let (s, hit) = (setup_of(l, neg), cover.hit[l]);
+                small_fragments(frame, tiling, stride, s, hit, || keys(l, neg), &mut frags);
             }
-            let mut m = bb.some & !bb.small & valid;
+            let mut m = bb.some & !bb.small & !cover.flat & valid;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                if let Some((mut s, neg)) = kept(l) {
-                    set_plane(frame, &mut s, keys(l, neg));
-                    tmp.push(s);
+                if no_sampled_row(bb.v0[l], bb.v1[l], stride) {
+                    continue;
                 }
+                let neg = (cover.neg >> l) & 1 != 0;
+                let mut s = setup_of(l, neg);
+                set_plane(frame, &mut s, keys(l, neg));
+                tmp.push(s);
             }
             let mut m = bb.clipped & valid;
             while m != 0 {
@@ -565,7 +594,10 @@ fn setup_chunk_body(
                             && s.u0 / tl == s.u1 / tl
                             && s.v0 / tl == s.v1 / tl
                         {
-                            small_fragments(frame, tiling, stride, s, || k, &mut frags);
+                            // The block kernel on one lane (the corners are oriented
+                            // already, so it swaps nothing).
+                            let hit = block_cover(frame, &BoxBlock::single(&s)).hit[0];
+                            small_fragments(frame, tiling, stride, s, hit, || k, &mut frags);
                         } else {
                             set_plane(frame, &mut s, k);
                             tmp.push(s);
@@ -611,83 +643,163 @@ impl FragOut<'_> {
     }
 }
 
-/// A small triangle (box of at most [`SMALL_CENTRES`] centres in one tile; depth plane not
-/// yet set, `keys()` its keys in corner order, loaded only if a centre is covered: most small
-/// survivors cover none) rasterized at once into fragments.
+/// Candidate centres of the small path, as steps `(DU[j], DV[j])` from a box's first centre:
+/// `(0..4, 0)`, `(0..2, 1)` and `(0, 2..4)`. Every box of at most [`SMALL_CENTRES`] centres
+/// lies among them.
+const DU: [i32; 8] = [0, 1, 2, 3, 0, 1, 0, 0];
+const DV: [i32; 8] = [0, 0, 0, 0, 1, 1, 2, 3];
+
+/// Orientation of every unclipped triangle of a block, and the small path's coverage (see
+/// [`block_cover`]).
+struct BlockCover {
+    /// Bit `l`: the snapped area of triangle `l` is negative (corners 1 and 2 are swapped by
+    /// [`orient`] to make it positive).
+    neg: u16,
+    /// Bit `l`: the snapped area of triangle `l` is zero (it can cover nothing but centres
+    /// on its own line; `naive` rejects `det == 0` too).
+    flat: u16,
+    /// Small triangles only: bit `j` of `hit[l]`, candidate `j` lies in triangle `l`'s box
+    /// and is covered (every row, `row_stride` not applied); zero when `flat`.
+    hit: [u8; BOX_LANES],
+    /// Bit `l`: `hit[l] != 0`.
+    any: u16,
+}
+
+impl BoxBlock {
+    /// A block of one triangle, `s`, in lane 0 (the clipped path's small triangles).
+    fn single(s: &Setup) -> BoxBlock {
+        let lane = |v: i32| {
+            let mut a = [0i32; BOX_LANES];
+            a[0] = v;
+            a
+        };
+        BoxBlock {
+            clipped: 0,
+            some: 1,
+            small: 1,
+            u0: lane(s.u0 as i32),
+            u1: lane(s.u1 as i32),
+            v0: lane(s.v0 as i32),
+            v1: lane(s.v1 as i32),
+            x: s.x.map(lane),
+            y: s.y.map(lane),
+        }
+    }
+}
+
+/// Orientation and zero area of every unclipped lane of `bb`, and the coverage of the eight
+/// candidate centres of every small lane, as lane arrays (all 16 lanes computed, vectorised;
+/// the results of clipped lanes, and the coverage of lanes that are not small, wrap and are
+/// not used).
+///
+/// The doubled area is exact for every unclipped lane: its corners are below 2^30 in
+/// magnitude, so their differences fit in an `i32` and its two products (widening
+/// `i32 x i32 -> i64` multiplications, one instruction per four or eight lanes with AVX2 or
+/// AVX-512) and their difference in an `i64`.
+///
+/// Coverage is exact by the argument of `tile::raster_pairs`: with `E0` an edge function at
+/// the box's first centre (fill-rule bias included), the function at candidate `(du, dv)` is
+/// `E0 + one * (dv*dx - du*dy)`, so it is `>= 0` iff `G = (E0 >> sub_bits) + dv*dx - du*dy`
+/// is. A small triangle spans under 5 px a side (its box holds at most 4 centres in a row
+/// or a column), so `|dx|, |dy| < 5 * 2^16 < 2^19`, `|E0| < 2^39` (the first centre is in
+/// the box), and every `G` fits in an `i32`.
+///
+/// This replaced the same integers evaluated in `i64`, one small triangle after another
+/// after a second gather of its corners: Dragon 1024², one thread, the setup pass went from
+/// 242M to 168M instructions a view (callgrind, AVX2 path) and the render from 46.8 to
+/// 38.5 ms. Dead ends of the per-triangle code, before: evaluating only the box's centres,
+/// `(du, dv)` from a table per box width, took vectorised 64-bit multiplications (emulated
+/// without AVX-512 DQ) and cost a quarter of the setup pass; a 4x4 grid of `i32` edge
+/// functions (the form of `tile::raster_pairs`) taking boxes of up to 4x4 centres into this
+/// path made the Dragon at 1024² slower, 47 -> 53 ms CPU at one thread (58 ms with the grid
+/// vectorised): the extra fragments and the per-fragment loop cost more than the tile pass
+/// they saved.
+#[inline(always)]
+fn block_cover(frame: &Frame, bb: &BoxBlock) -> BlockCover {
+    const L: usize = BOX_LANES;
+    let sb = frame.sub_bits;
+    let one = frame.one as i32;
+    let half = one / 2;
+    let (ox, oy) = (frame.ox as i32, frame.oy as i32);
+    let wide = |a: i32, b: i32| a as i64 * b as i64;
+    let mut hit = [0u8; L];
+    let mut neg = [false; L];
+    let mut flat = [false; L];
+    for l in 0..L {
+        let (mut xs, mut ys) = ([0i32; 3], [0i32; 3]);
+        for c in 0..3 {
+            xs[c] = bb.x[c][l];
+            ys[c] = bb.y[c][l];
+        }
+        let d = |p: [i32; 3], a: usize, b: usize| p[b].wrapping_sub(p[a]);
+        let area2 = wide(d(xs, 0, 1), d(ys, 0, 2)).wrapping_sub(wide(d(ys, 0, 1), d(xs, 0, 2)));
+        neg[l] = area2 < 0;
+        flat[l] = area2 == 0;
+        let (xs, ys) = (orient(xs, neg[l]), orient(ys, neg[l]));
+        // `Frame::sample_x` and `sample_y` of the first centre (below 2^30: no wrapping).
+        let px0 = (bb.u0[l] - ox).wrapping_mul(one).wrapping_add(half);
+        let py0 = (bb.v0[l] - oy).wrapping_mul(one).wrapping_add(half);
+        let mut acc = [0i32; 8];
+        for e in 0..3 {
+            let (a, b) = (e, (e + 1) % 3);
+            let (dx, dy) = (d(xs, a, b), d(ys, a, b));
+            // The top-left rule (see `tile`): -1 unless the edge is left or top.
+            let bias = -(((dy >= 0) & ((dy != 0) | (dx <= 0))) as i64);
+            let e0 = wide(dx, py0.wrapping_sub(ys[a]))
+                .wrapping_sub(wide(dy, px0.wrapping_sub(xs[a])))
+                .wrapping_add(bias);
+            let g0 = (e0 >> sb) as i32;
+            for j in 0..8 {
+                let g = g0
+                    .wrapping_add(DV[j].wrapping_mul(dx))
+                    .wrapping_sub(DU[j].wrapping_mul(dy));
+                acc[j] |= g;
+            }
+        }
+        let (bw, bh) = (bb.u1[l] - bb.u0[l] + 1, bb.v1[l] - bb.v0[l] + 1);
+        let mut h = 0u8;
+        for j in 0..8 {
+            h |= (((acc[j] >= 0) & (DU[j] < bw) & (DV[j] < bh)) as u8) << j;
+        }
+        hit[l] = if flat[l] { 0 } else { h };
+    }
+    BlockCover {
+        neg: lane_mask(&neg),
+        flat: lane_mask(&flat),
+        hit,
+        any: lane_mask(&hit.map(|h| h != 0)),
+    }
+}
+
+/// The fragments of a small triangle `s` (box of at most [`SMALL_CENTRES`] centres in one
+/// tile, corners oriented, depth plane not yet set) whose candidates `hit` are covered (from
+/// [`block_cover`]); `keys()` gives its keys in corner order, loaded only here (most small
+/// survivors cover no centre and never get this far).
 #[inline(always)]
 fn small_fragments(
     frame: &Frame,
     tiling: Tiling,
     stride: u32,
     mut s: Setup,
+    hit: u8,
     keys: impl FnOnce() -> [f64; 3],
     frags: &mut FragOut,
 ) {
     let tl = TILE as u16;
     let (tx, ty) = (s.u0 / tl, s.v0 / tl);
-    let (bw, bh) = ((s.u1 - s.u0 + 1) as usize, (s.v1 - s.v0 + 1) as usize);
-    // Every edge function at the eight candidate centres (du, dv) = (0..4, 0) and
-    // (0..2, 1), (0, 2..4) from the box's first centre — every box of at most four centres
-    // lies among them — by additions of the steps (the integers `raster` reaches
-    // incrementally; the steps are shifts, `one` being 2^sub_bits); keys in `raster`'s order
-    // of operations. Dead ends: evaluating only the box's centres, (du, dv) from a table per
-    // box width, took vectorised 64-bit multiplications (emulated without AVX-512 DQ) and
-    // cost a quarter of the setup pass; a 4x4 grid of `i32` edge functions (the form of
-    // `tile::raster_pairs`) taking boxes of up to 4x4 centres into this path made the Dragon
-    // at 1024² slower, 47 -> 53 ms CPU at one thread (58 ms with the grid vectorised): the
-    // extra fragments and the per-fragment loop cost more than the tile pass they saved.
-    const DU: [u32; 8] = [0, 1, 2, 3, 0, 1, 0, 0];
-    const DV: [u32; 8] = [0, 0, 0, 0, 1, 1, 2, 3];
-    let (x, y) = (s.x.map(|c| c as i64), s.y.map(|c| c as i64));
-    let (px0, py0) = (frame.sample_x(s.u0 as i64), frame.sample_y(s.v0 as i64));
-    let sb = frame.sub_bits;
-    // Negative at candidate j iff some edge function is.
-    let mut out = [0i64; 8];
-    for e in 0..3 {
-        let (a, b) = (e, (e + 1) % 3);
-        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-        let bias = -((dy >= 0 && (dy != 0 || dx <= 0)) as i64);
-        let e0 = dx * (py0 - y[a]) - dy * (px0 - x[a]) + bias;
-        let (su, sv) = (-(dy << sb), dx << sb);
-        let (e1, e2) = (e0 + su, e0 + sv);
-        let c = [
-            e0,
-            e1,
-            e1 + su,
-            e1 + su + su,
-            e2,
-            e2 + su,
-            e2 + sv,
-            e2 + sv + sv,
-        ];
-        for j in 0..8 {
-            out[j] |= c[j];
-        }
-    }
-    let mut hit = 0u32;
-    for (j, &o) in out.iter().enumerate() {
-        hit |= ((o >= 0) as u32) << j;
-    }
+    let mut hit = hit as u32;
     if stride > 1 {
         for (j, &dv) in DV.iter().enumerate() {
-            if (s.v0 as u32 + dv) % stride != 0 {
+            if (s.v0 as u32 + dv as u32) % stride != 0 {
                 hit &= !(1 << j);
             }
         }
     }
-    // The candidates in the box, by its width and height (a table: a `match` compiled to an
-    // indirect jump).
-    const IN_BOX: [[u8; 4]; 4] = [
-        [0b0000_0001, 0b0001_0001, 0b0101_0001, 0b1101_0001], // width 1, height 1..=4
-        [0b0000_0011, 0b0011_0011, 0, 0],
-        [0b0000_0111, 0, 0, 0],
-        [0b0000_1111, 0, 0, 0],
-    ];
-    hit &= IN_BOX[(bw - 1) & 3][(bh - 1) & 3] as u32;
-    // Dead end: branch-free from here (the plane computed even when no centre is covered,
-    // a fragment stored for each of the box's centres and the count advanced only for
-    // covered ones) saved a third of the setup pass's mispredicted branches but added a
-    // quarter to its instructions (`callgrind --branch-sim`, Dragon 1024²): no faster.
+    // Dead end (per-triangle code): branch-free from here (the plane computed even when no
+    // centre is covered, a fragment stored for each of the box's centres and the count
+    // advanced only for covered ones) saved a third of the setup pass's mispredicted
+    // branches but added a quarter to its instructions (`callgrind --branch-sim`, Dragon
+    // 1024²): no faster. The block kernel now skips triangles without cover before this.
     if hit == 0 {
         return;
     }
@@ -703,7 +815,7 @@ fn small_fragments(
         frags.buf[frags.n] = Fragment {
             key: row_key + a * DU[j] as f64,
             index: s.index,
-            local: (tile << TILE_PIXEL_BITS) | (local0 + DV[j] * TILE as u32 + DU[j]),
+            local: (tile << TILE_PIXEL_BITS) | (local0 + DV[j] as u32 * TILE as u32 + DU[j] as u32),
         };
         frags.n += 1;
     }

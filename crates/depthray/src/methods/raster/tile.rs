@@ -233,12 +233,16 @@ fn raster_pairs<S: Sink>(
         let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
         let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
         let e0 = dx * (py - y[a]) - dy * (px - x[a]) + bias;
-        let g0 = e0 >> sub_bits;
+        // `G` and the corner differences fit in `i32` (see above): the lanes are `i32`
+        // multiply-adds (native at every SIMD level; 64-bit lane products are emulated
+        // without AVX-512 DQ). A second row `v + st` is used only when it lies in the
+        // triangle's box (`st < 32`); past it (a large `row_stride`) the lanes may wrap.
+        let (g0, dx, dy) = ((e0 >> sub_bits) as i32, dx as i32, dy as i32);
         for (l, gl) in g[k].iter_mut().enumerate() {
-            let (du, dv) = ((l % L) as i64, (l / L) as i64 * st);
-            *gl = (g0 + dv * dx - du * dy) as i32;
+            let (du, dv) = ((l % L) as i32, (l / L) as i32 * st as i32);
+            *gl = g0.wrapping_add(dv.wrapping_mul(dx)) - du * dy;
         }
-        step[k] = (2 * st * dx) as i32;
+        step[k] = (st as i32).wrapping_mul(2).wrapping_mul(dx);
     }
     let n = (ub - ua) as i32;
     let mut valid = [0i32; 2 * L];
