@@ -539,7 +539,14 @@ fn setup_chunk_body(
             };
             let base = first + bi * BOX_LANES;
             let keys = |l: usize, neg: bool| orient(full[l].map(|k| vkey[k as usize]), neg);
-            let cover = block_cover(frame, &bb);
+            let cover = if bb.some & valid != 0 {
+                block_cover(frame, &bb)
+            } else {
+                // Every triangle culled: the usual block when triangles are much smaller
+                // than pixels (256² views of the Dragon: the kernel for every block cost
+                // the setup pass a quarter more instructions).
+                BlockCover::NONE
+            };
             // Lane `l`'s setup, corners oriented, plane not yet set.
             let setup_of = |l: usize, neg: bool| Setup {
                 x: orient([bb.x[0][l], bb.x[1][l], bb.x[2][l]], neg),
@@ -663,6 +670,15 @@ struct BlockCover {
     hit: [u8; BOX_LANES],
     /// Bit `l`: `hit[l] != 0`.
     any: u16,
+}
+
+impl BlockCover {
+    const NONE: BlockCover = BlockCover {
+        neg: 0,
+        flat: 0,
+        hit: [0; BOX_LANES],
+        any: 0,
+    };
 }
 
 impl BoxBlock {
