@@ -13,9 +13,11 @@
 //!    clipped in camera space (Sutherland–Hodgman) and fan-triangulated.
 //! 3. [`setup`]: triangle chunks in parallel. The centre boxes of 16 triangles at a time
 //!    (vectorised) drop those whose bounding box holds no pixel centre (most of them on dense
-//!    meshes). A small survivor (box of at most 4 centres in one tile) is rasterized at once
-//!    into 16-byte fragments; a larger one gets its oriented fixed-point corners and a depth
-//!    plane and is copied into the bins of the [`setup::TILE`]-pixel square tiles it overlaps.
+//!    meshes); for a block with survivors, one 16-lane kernel finds every triangle's
+//!    orientation and the covered centres of the small ones (box of at most 4 centres in one
+//!    tile), which become 16-byte fragments at once; a larger one gets its oriented
+//!    fixed-point corners and a depth plane and is copied into the bins of the
+//!    [`setup::TILE`]-pixel square tiles it overlaps.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two
@@ -66,7 +68,16 @@
 //!   setup pass (~3%);
 //! - the `i32` two-row raster of triangles of at most 32 px (Bunny 17.8 → 16.0 ms);
 //! - vertex positions and keys in separate arrays, and `Frame::inside` without its zero
-//!   coefficients (Dragon 256²: 14.9 → 13.3 ms a view; 1024²: 48 → 46 ms).
+//!   coefficients (Dragon 256²: 14.9 → 13.3 ms a view; 1024²: 48 → 46 ms);
+//! - the small path as a 16-lane block kernel in `i32` (`setup::block_cover`; it was the
+//!   same integers in `i64`, one triangle after another, after a second gather of the
+//!   corners), lane masks by one multiplication rather than a scalar loop of shifts, and
+//!   `tile::raster_pairs`'s lanes set up in `i32` (its `i64` lane products are emulated
+//!   without AVX-512 DQ): Dragon 1024² setup pass 242M → 167M instructions a view, tile
+//!   pass 142M → 115M, whole render 538M → 436M; Bunny 1024² 222M → 201M; at one thread
+//!   46.8 → 38.5 ms (Dragon 1024²) and 14.6 → 13.4 ms a view (Dragon 256²). Running the
+//!   kernel on blocks without a survivor cost the 256² setup pass a quarter more
+//!   instructions: it runs only where a box holds a centre.
 //!
 //! Dead ends, measured and rejected (details beside the code): the resolve as 8-lane arrays
 //! (more instructions than scalar code); the small path branch-free (fewer mispredictions,
@@ -80,9 +91,13 @@
 //! complexity of ~2.3 (Dragon 1024²) the fragment z-test it could skip is cheap next to the
 //! per-triangle setup that it could not.
 //!
-//! Open: the setup pass is still ~40% of a Dragon 1024² render (its gathers of the vertices
-//! wait on memory: a tile-coherent triangle order, made once per mesh, would help but costs a
-//! copy of the mesh), then the large-triangle raster and the resolve (~15% each); the targets
+//! Open: the setup pass is still ~38% of a Dragon 1024² render, the tile pass and the resolve
+//! ~25% each (instructions). A tile-coherent order was tried as a probe (the Dragon's
+//! triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
+//! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
+//! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent
+//! already). What remains in the setup pass is the box pass's gathers and the depth plane's
+//! two divisions (changing those changes the keys' bits, so the reference hashes). The targets
 //! of the issue (Dragon 1024² at most 20 ms on 2 threads, Bunny well under 10 ms) could not be
 //! checked on the loaded machine, where 2 threads ran on about one core. Against the faster
 //! `bvh` of main at 9a26b97 (8-wide nodes, cheaper packets; this raster on top, same runs,
