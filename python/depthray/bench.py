@@ -244,17 +244,29 @@ class Result:
     mrays_s: float
     mask_mismatch_vs_embree: Optional[int] = None
     max_rel_depth_err_vs_embree: Optional[float] = None
+    # Pixels hit by both whose depths differ by more than DEPTH_DIFF_REL (relative).
+    depth_diff_vs_embree: Optional[int] = None
     mask_mismatch_vs_naive: Optional[int] = None
     naive_rows: Optional[int] = None
     note: str = ""
 
 
-def _compare(a_z, a_ids, b_z, b_ids) -> Tuple[int, Optional[float]]:
+# Relative depth difference above which a pixel hit by both images counts as a different surface
+# (f32 rounding of two correct tests is ~1e-6; a different triangle at a crack or a silhouette is
+# far more).
+DEPTH_DIFF_REL = 1e-4
+
+
+def _compare(a_z, a_ids, b_z, b_ids) -> Tuple[int, Optional[float], int]:
+    """Hit-mask differences, the largest relative depth difference where both hit, and how many
+    of those pixels differ by more than DEPTH_DIFF_REL."""
     am, bm = a_ids >= 0, b_ids >= 0
     mism = int((am != bm).sum())
     both = am & bm & np.isfinite(a_z) & np.isfinite(b_z)
-    err = float(np.max(np.abs(a_z[both] - b_z[both]) / np.maximum(b_z[both], 1e-30))) if both.any() else None
-    return mism, err
+    if not both.any():
+        return mism, None, 0
+    rel = np.abs(a_z[both] - b_z[both]) / np.maximum(b_z[both], 1e-30)
+    return mism, float(np.max(rel)), int((rel > DEPTH_DIFF_REL).sum())
 
 
 def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[Result]:
@@ -292,13 +304,15 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
         res = Result(mesh_name, mesh.num_triangles, label, threads, r.name, r.kind, build,
                      t_views / n, build + t_views, n * size * size / t_views / 1e6, note=r.note)
         if ref_name and r.name != ref_name:
-            mm, err = 0, None
+            mm, err, far = 0, None, 0
             for (z, ids), (rz, rids) in zip(images[r.name], images[ref_name]):
-                m, e = _compare(z, ids, rz, rids)
+                m, e, f = _compare(z, ids, rz, rids)
                 mm += m
+                far += f
                 if e is not None and not np.isnan(e):
                     err = e if err is None else max(err, e)
             res.mask_mismatch_vs_embree, res.max_rel_depth_err_vs_embree = mm, err
+            res.depth_diff_vs_embree = far
         z0, ids0 = images[r.name][0]
         res.mask_mismatch_vs_naive = int(((ids0[rows] >= 0) != (nids[rows] >= 0)).sum())
         res.naive_rows = len(range(0, size, naive_stride))
@@ -422,8 +436,8 @@ def _markdown(rep: dict) -> str:
         L += ["Peers not installed: " + "; ".join(rep["missing_peers"]), ""]
     res = rep["results"]
     keys = sorted({(r["mesh"], r["job"], r["threads"]) for r in res}, key=lambda k: (k[0], k[2], k[1]))
-    L += ["| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | mask ≠ naive (rows) |",
-          "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|"]
+    L += ["| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | depth ≠ Embree (> 1e-4) | mask ≠ naive (rows) |",
+          "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for key in keys:
         rows = [r for r in res if (r["mesh"], r["job"], r["threads"]) == key]
         peers = [r for r in rows if r["kind"] == "peer"]
@@ -436,7 +450,9 @@ def _markdown(rep: dict) -> str:
             L.append(f"| {r['mesh']} | {r['job']} | {r['threads']} | {r['runner']} | {r['build_s']:.4f} | "
                      f"{1e3 * r['per_view_s']:.2f} | {r['total_s']:.4f} | {r['mrays_s']:.1f} | {ratio} | "
                      f"{'' if r['mask_mismatch_vs_embree'] is None else r['mask_mismatch_vs_embree']} | "
-                     f"{'' if err is None else f'{err:.2e}'} | {r['mask_mismatch_vs_naive']} ({r['naive_rows']}) |")
+                     f"{'' if err is None else f'{err:.2e}'} | "
+                     f"{'' if r.get('depth_diff_vs_embree') is None else r['depth_diff_vs_embree']} | "
+                     f"{r['mask_mismatch_vs_naive']} ({r['naive_rows']}) |")
     if rep["memory"]:
         L += ["", "Peak memory (fresh process: load mesh, build, render one 1024² view):", "",
               "| mesh | runner | peak RSS MB | increment over the loaded mesh MB |", "|---|---|---:|---:|"]
