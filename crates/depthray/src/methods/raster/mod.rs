@@ -96,7 +96,9 @@
 //! triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
 //! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
 //! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent
-//! already). What remains in the setup pass is the box pass's gathers and the depth plane's
+//! already); at 256² (20 views, another job loading the machine) 13.1–15.0 → 11.0–13.1 ms CPU
+//! a view. Not built: the order would cost every `Raster` a sort and a copy of its mesh
+//! (about 19 MB for the Dragon) against ~2 ms a view at 256² and nothing at 1024². What remains in the setup pass is the box pass's gathers and the depth plane's
 //! two divisions (changing those changes the keys' bits, so the reference hashes). The targets
 //! of the issue (Dragon 1024² at most 20 ms on 2 threads, Bunny well under 10 ms) could not be
 //! checked on the loaded machine, where 2 threads ran on about one core. Against the faster
