@@ -14,14 +14,30 @@ use crate::mesh::Mesh;
 pub const CLIPPED: i32 = i32::MIN;
 
 /// Every vertex of the mesh in the fixed-point frame, computed once per view: the snapped
-/// position, `[CLIPPED, _]` for a vertex outside some clipping plane, and the depth key (see
-/// [`Frame::snap`]; unspecified for clipped vertices). Two arrays: the box pass, which sees
-/// every triangle, reads positions only (8 bytes a corner; a 16-byte record with the key
-/// doubled the lines it touches, most triangles being culled there at 256²).
+/// position ([`pack_xy`]; `x` is [`CLIPPED`] for a vertex outside some clipping plane), and
+/// the depth key (see [`Frame::snap`]; unspecified for clipped vertices). Two arrays: the box
+/// pass, which sees every triangle, reads positions only (8 bytes a corner; a 16-byte record
+/// with the key doubled the lines it touches, most triangles being culled there at 256²).
 #[derive(Default)]
 pub struct Vertices {
-    pub xy: Vec<[i32; 2]>,
+    pub xy: Vec<u64>,
     pub key: Vec<f64>,
+}
+
+/// A snapped position as one 64-bit word, `x` in the low half: the box pass gathers a corner
+/// with one 64-bit gather lane. As `[i32; 2]`, LLVM gathered `x` and `y` separately, twice
+/// the gathers: 12.3–13.0 → 11.4–11.8 ms a view at 256² (Dragon, one thread, AVX-512),
+/// ~2% at 1024². (Clamping the indices as `u32` rather than `usize` made LLVM drop the
+/// gathers for scalar loads: no faster.)
+#[inline(always)]
+pub fn pack_xy(x: i32, y: i32) -> u64 {
+    x as u32 as u64 | (y as u32 as u64) << 32
+}
+
+/// The `(x, y)` of [`pack_xy`].
+#[inline(always)]
+pub fn unpack_xy(p: u64) -> (i32, i32) {
+    (p as u32 as i32, (p >> 32) as u32 as i32)
 }
 
 /// A camera-space vertex, computed the same way on both paths (bit-identical inputs to
@@ -37,7 +53,7 @@ const VERTEX_LANES: usize = 8;
 
 /// Fills `v` (its buffers reused across views) with every vertex of `positions`.
 pub fn transform_vertices(frame: &Frame, pose: &Pose, positions: &[[f32; 3]], v: &mut Vertices) {
-    v.xy.resize(positions.len(), [0; 2]);
+    v.xy.resize(positions.len(), 0);
     v.key.resize(positions.len(), 0.0);
     v.xy.par_chunks_mut(VERTEX_CHUNK)
         .zip(v.key.par_chunks_mut(VERTEX_CHUNK))
@@ -53,7 +69,7 @@ crate::simd_dispatch! {
         frame: &Frame,
         pose: &Pose,
         pos: &[[f32; 3]],
-        xy: &mut [[i32; 2]],
+        xy: &mut [u64],
         key: &mut [f64]
     ) -> () {
         match frame.projection {
@@ -68,7 +84,7 @@ fn transform_lanes<const PERSPECTIVE: bool>(
     frame: &Frame,
     pose: &Pose,
     pos: &[[f32; 3]],
-    out_xy: &mut [[i32; 2]],
+    out_xy: &mut [u64],
     out_key: &mut [f64],
 ) {
     const L: usize = VERTEX_LANES;
@@ -95,7 +111,7 @@ fn transform_lanes<const PERSPECTIVE: bool>(
             let q = pos[i + l];
             p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
         }
-        let mut oxy = [[0i32; 2]; L];
+        let mut oxy = [0u64; L];
         let mut okey = [0.0f64; L];
         for l in 0..L {
             // `Pose::camera_from_world`: d = p - center, then dots with the axes.
@@ -130,7 +146,7 @@ fn transform_lanes<const PERSPECTIVE: bool>(
             };
             let sx = round_ne((xs - ox) * one) as i32;
             let sy = round_ne((ys - oy) * one) as i32;
-            oxy[l] = [if inside { sx } else { CLIPPED }, sy];
+            oxy[l] = pack_xy(if inside { sx } else { CLIPPED }, sy);
             okey[l] = k;
         }
         if m == L {
@@ -398,16 +414,14 @@ struct BoxBlock {
 /// the same per triangle, with the masks kept in the returned struct, stayed scalar and
 /// carried a store-to-load dependency from lane to lane.
 #[inline(always)]
-fn box_lanes(frame: &Frame, v: &[[i32; 2]], block: &[[u32; 3]; BOX_LANES]) -> BoxBlock {
+fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBlock {
     const L: usize = BOX_LANES;
     let last = v.len() - 1;
     let mut x = [[0i32; L]; 3];
     let mut y = [[0i32; L]; 3];
     for l in 0..L {
         for c in 0..3 {
-            let p = v[(block[l][c] as usize).min(last)];
-            x[c][l] = p[0];
-            y[c][l] = p[1];
+            (x[c][l], y[c][l]) = unpack_xy(v[(block[l][c] as usize).min(last)]);
         }
     }
     let mut out = BoxBlock {
