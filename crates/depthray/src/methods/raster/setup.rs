@@ -882,6 +882,11 @@ fn bin_fragments(bins: &mut Bins, n_frags: usize, tiling: Tiling) {
 }
 
 /// The large setups of `tmp` by tile (counting sort), copied into every tile they overlap.
+///
+/// Dead end: counting setups and fragments per tile as the setup loop makes them, to spare
+/// the sorts' first pass over `tmp` and `tmp_frags` (~12% of the render's samples are in the
+/// two sorts, Dragon 1024²): the setup pass got slower, 19.7–20.2 → 21.3–21.8 ms at one
+/// thread.
 fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
     let n = tiling.count();
     let tl = TILE;
