@@ -1,7 +1,7 @@
 //! Build and render statistics of the `bvh` method on one mesh, validated against `naive`.
 //!
 //! `cargo run --release --example bvh_stats -- MESH [--views N] [--size S] [--big S] [--no-check]
-//! [--memory]`
+//! [--memory] [--once R]`
 //!
 //! Prints the build time (best of 5), SAH cost, node/leaf counts, depth; the per-view render
 //! time for `fibonacci:N` views at S² and for one view at BIG² (perspective fitted cameras,
@@ -12,6 +12,11 @@
 //! `benches/large_mesh.py` renders. With `--memory` it prints, instead, the memory of each phase
 //! of one build: heap bytes (a counting allocator: peak above the start of the phase, and what
 //! is still live after it) and the resident set (VmHWM after resetting it, minus VmRSS before).
+//!
+//! With `--once R` it builds once and renders the `fibonacci:N` views at S² `R` times each
+//! (`bvh` only, no warm-up, no stats pass), then prints the best round's time per view and a
+//! digest of the images: the mode for `callgrind --toggle-collect='*band_plain*'` (`R = 1`) and
+//! for `perf stat`, and a quick check that a change keeps the images bit for bit.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
@@ -220,6 +225,39 @@ fn check(scene: &Scene, naive: &Scene, cams: &[Camera], stride: u32) -> (usize, 
     (bad, compared)
 }
 
+/// `--once R`: the `fibonacci:views` views at `size`², rendered `rounds` times each.
+fn once(mesh: &Arc<Mesh>, views: u32, size: u32, rounds: u32) {
+    let scene = Scene::new(mesh.clone(), Method::Bvh).unwrap();
+    let cams: Vec<Camera> = ViewPreset::Fibonacci(views as usize)
+        .cameras(mesh, size, size, Projection::Perspective, 40.0)
+        .unwrap()
+        .into_iter()
+        .map(|v| v.camera)
+        .collect();
+    let opts = RenderOptions::default();
+    let mut best = f64::INFINITY;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in 0..rounds {
+        let t = Instant::now();
+        for c in &cams {
+            let img = scene.render(c, &opts).unwrap().image;
+            if r == 0 {
+                let words = img.depth.iter().map(|d| d.to_bits());
+                for w in words.chain(img.triangle_id.iter().map(|&i| i as u32)) {
+                    for b in w.to_le_bytes() {
+                        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+                    }
+                }
+            }
+        }
+        best = best.min(t.elapsed().as_secs_f64() / cams.len() as f64);
+    }
+    println!(
+        "{views} fibonacci views at {size}x{size}, {rounds} rounds: best {:.3} ms per view; image digest {h:016x}",
+        best * 1e3
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let path = args
@@ -240,6 +278,12 @@ fn main() {
     );
     if args.iter().any(|a| a == "--memory") {
         memory(&mesh);
+        return;
+    }
+
+    if let Some(i) = args.iter().position(|a| a == "--once") {
+        let rounds: u32 = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(1);
+        once(&mesh, views, size, rounds);
         return;
     }
 
