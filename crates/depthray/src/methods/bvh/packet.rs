@@ -165,14 +165,8 @@ impl Packet {
                 }
             }
             let (o, d, inv) = (&self.o[a], &self.d[a], &mut self.inv[a]);
-            let mut neg = true;
-            let mut pos = true;
-            let mut infinite = false;
             for l in 0..LANES {
                 inv[l] = 1.0 / d[l];
-                neg &= d[l].is_sign_negative();
-                pos &= d[l].is_sign_positive();
-                infinite |= inv[l].is_infinite();
             }
             let (o_lo, o_hi) = if common_origin {
                 (o[0], o[0])
@@ -180,6 +174,14 @@ impl Packet {
                 (reduce(o, fmin), reduce(o, fmax))
             };
             let (i_lo, i_hi) = (reduce(inv, fmin), reduce(inv, fmax));
+            // Signs and infinities from the extremes, not from flags per lane (those made the
+            // loop above scalar, a spilled flag per lane: 10 % of a Bunny 1024² view). `1 / d`
+            // has the sign of `d` and is zero only for an infinite `d`, so every direction is
+            // negative iff the largest inverse is below zero, and some inverse is infinite iff
+            // an extreme is. An infinite (or NaN) direction component leaves the axis `free`,
+            // which only skips its bound.
+            let (neg, pos) = (i_hi < 0.0, i_lo > 0.0);
+            let infinite = i_lo.is_infinite() | i_hi.is_infinite();
             let (m_lo, m_hi) = (i_lo.abs().min(i_hi.abs()), i_lo.abs().max(i_hi.abs()));
             self.loose |= !(neg || pos) || m_hi > LOOSE_RATIO * m_lo;
             self.ia[a] = IaAxis {
