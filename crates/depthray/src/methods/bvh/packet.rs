@@ -406,7 +406,11 @@ impl Packet {
             let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
             let det = u + v + w;
             let t = ((u * az + v * bz + w * cz) * sz[l]) / det;
-            let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+            // The shared test also asks `det != 0` and `t < inf`; both are implied here: a
+            // zero `det` makes `t` infinite or NaN, and an infinite `t` is the miss value.
+            // Spelled out, LLVM turned `0 < t < inf` into integer range checks, a tenth of
+            // the kernel.
+            let ok = !mixed & (t > 0.0);
             t_out[l] = if ok { t } else { f32::INFINITY };
         }
         (t_out, zero)
