@@ -33,11 +33,12 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::packet::{lanes_max, Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
-use super::wide::{leaf_of, Bvh, WIDTH};
+use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
 use crate::intersect::Hit;
 use crate::mesh::Mesh;
+use crate::methods::raster::setup::prefetch;
 use crate::methods::{depth_value, Counters, Method, RenderOptions, Rendered, Renderer};
 
 /// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
@@ -181,6 +182,7 @@ fn trace_packet<const STATS: bool>(
             if rays == 0 {
                 continue;
             }
+            prefetch_child(bvh, node.child[lane]);
             // Insertion sort, descending by entry bound.
             let mut j = n;
             while j > 0 && order[j - 1].0 < t_near[lane] {
@@ -199,6 +201,26 @@ fn trace_packet<const STATS: bool>(
         }
     }
     best
+}
+
+/// Starts loading what a pushed child will read: its triangles (a leaf) or its node.
+/// Traversal waits on these loads on big meshes: sampled, the first read of a leaf triangle
+/// was the hottest instruction of a Dragon 1024² view.
+#[inline(always)]
+fn prefetch_child(bvh: &Bvh, code: u32) {
+    match leaf_of(code) {
+        Some((first, count)) => {
+            let tris = &bvh.tris[first..first + count];
+            prefetch(tris.as_ptr());
+            prefetch(tris.as_ptr_range().end.cast::<u8>().wrapping_sub(1));
+        }
+        None => {
+            let p = (&bvh.nodes[code as usize] as *const WideNode).cast::<u8>();
+            for line in 0..4 {
+                prefetch(p.wrapping_add(64 * line));
+            }
+        }
+    }
 }
 
 /// Traces the band of pixel rows `v0..v0 + PACKET_H` into `depth` / `ids` (the band's rows,
