@@ -155,8 +155,10 @@ impl Packet {
         let first = active.trailing_zeros() as usize;
         let full = active == u32::MAX >> (32 - LANES);
         self.loose = false;
-        for a in 0..3 {
-            if !full {
+        if !full {
+            // A separate loop: inside the axis loop below, the lane flags were computed (and
+            // spilled) for every packet.
+            for a in 0..3 {
                 let (of, df) = (self.o[a][first], self.d[a][first]);
                 for l in 0..LANES {
                     let on = active & (1 << l) != 0;
@@ -164,6 +166,8 @@ impl Packet {
                     self.d[a][l] = if on { self.d[a][l] } else { df };
                 }
             }
+        }
+        for a in 0..3 {
             let (o, d, inv) = (&self.o[a], &self.d[a], &mut self.inv[a]);
             for l in 0..LANES {
                 inv[l] = 1.0 / d[l];

@@ -102,12 +102,14 @@ fn trace_packet<const STATS: bool>(
     c: &mut Counters,
 ) -> Best {
     let mut best = Best {
-        t: [f32::NEG_INFINITY; LANES],
+        t: [f32::INFINITY; LANES],
         id: [u32::MAX; LANES],
     };
-    for l in 0..LANES {
-        if pk.active & (1 << l) != 0 {
-            best.t[l] = f32::INFINITY;
+    if pk.active != u32::MAX >> (32 - LANES) {
+        for l in 0..LANES {
+            if pk.active & (1 << l) == 0 {
+                best.t[l] = f32::NEG_INFINITY;
+            }
         }
     }
     if bvh.nodes.is_empty() {
