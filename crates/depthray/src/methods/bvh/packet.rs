@@ -33,8 +33,9 @@ pub type F = [f32; LANES];
 /// against it. The cost is invisible (boxes grow by 0.006 % of the ray distance).
 pub const BOX_SLACK: f32 = 1.0 + 1.0 / 16384.0;
 
-/// See [`Packet::loose`]. A first guess, not tuned: a 4x4 packet of a 40° view at 1024² has
-/// inverse directions within a few percent of each other unless a component is near zero.
+/// See [`Packet::loose`]. A 4x4 packet of a 40° view at 1024² has inverse directions within a
+/// few percent of each other unless a component is near zero: 1.25, 2 and 3 changed the
+/// instructions per 1024² view (Dragon, Bunny) by under 0.2 %.
 pub const LOOSE_RATIO: f32 = 1.5;
 
 /// The packet's rays along one axis, as intervals: what the interval-arithmetic box test uses.
@@ -277,6 +278,13 @@ impl Packet {
     ///
     /// Conservative: each bound is an extreme of products that, rounding being monotone,
     /// bound each ray's own rounded slab distances; `0 * inf = NaN` counts as inside.
+    ///
+    /// The shift-and-or mask at the end is vectorised in pieces (lanes 0 and 5 scalar), about
+    /// a tenth of a view's instructions; not better (instructions per Dragon 1024² view):
+    /// `lo <= hi` as the occupancy test instead of `child != 0`, +0.3 %; the flags as bytes
+    /// gathered by one multiply, +0.5 %; the mask as a tree-reduced sum of powers of two,
+    /// +2.5 %; a branch-free path for packets whose three axes have a common origin and finite
+    /// inverses, +7.6 %.
     #[inline(always)]
     pub fn ia_test(&self, n: &WideNode, t_max: f32) -> (u32, [f32; WIDTH]) {
         let mut tn = [0.0f32; WIDTH];

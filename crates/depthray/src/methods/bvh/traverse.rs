@@ -17,6 +17,27 @@
 //! fewer per-ray box tests (see [`trace_packet`]) these cut the instructions of a Bunny 1024²
 //! view by 39 % and of a Dragon one by 28 % (callgrind, AVX2 path).
 //!
+//! Big meshes wait on memory: sampled (`perf record`, AVX-512), the first read of a leaf
+//! triangle was the hottest instruction of a Dragon 1024² view, so a pushed child's node or
+//! triangles are prefetched at push time (Dragon 41.4 -> 36.2 ms per view on one thread;
+//! prefetching every child that passes the interval test, before the per-ray test, was
+//! slower: 37.9 -> 40.9 ms).
+//!
+//! Several per-lane flag loops compiled to scalar code with a spilled flag per lane; written
+//! without them (see [`Packet::load`]), and with a shorter acceptance test in the triangle
+//! kernel, a Dragon view takes 390M -> 345M instructions (callgrind, AVX2 path) and a Bunny
+//! one 231M -> 195M. Measured and not kept (instructions per 1024² view, callgrind, AVX2
+//! path, the four `fibonacci:4` views):
+//! - the triangle test on the half of the packet holding the leaf's rays (8 lanes), where the
+//!   other half has none: Dragon -1.2 %, Bunny -0.4 %; LLVM unrolls the 8-lane loop and
+//!   vectorises it in pieces, with inserts and extracts, where the 16-lane loop is
+//!   loop-vectorised. A leaf triangle is tested for 3.4 rays on average (a Dragon 1024²
+//!   view; 23 % of the tests for one ray);
+//! - a scalar test ([`Packet::triangle`]'s operations on one lane) for leaves entered by one
+//!   ray: Dragon -2.3 %, Bunny +1.3 %;
+//! - the best hits kept in registers through a leaf (selects instead of masked stores):
+//!   Dragon +1.8 %, Bunny +0.9 %, wall time no better.
+//!
 //! Exactness (same image as `naive` bit for bit): every triangle test is the shared watertight
 //! test (the lane kernel repeats its operations; lanes needing the f64 fallback call it), the
 //! nearest hit follows `Hit::update` (smaller `t`, then lower index), and every cull keeps boxes
