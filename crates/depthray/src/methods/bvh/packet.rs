@@ -33,8 +33,9 @@ pub type F = [f32; LANES];
 /// against it. The cost is invisible (boxes grow by 0.006 % of the ray distance).
 pub const BOX_SLACK: f32 = 1.0 + 1.0 / 16384.0;
 
-/// See [`Packet::loose`]. A first guess, not tuned: a 4x4 packet of a 40° view at 1024² has
-/// inverse directions within a few percent of each other unless a component is near zero.
+/// See [`Packet::loose`]. A 4x4 packet of a 40° view at 1024² has inverse directions within a
+/// few percent of each other unless a component is near zero: 1.25, 2 and 3 changed the
+/// instructions per 1024² view (Dragon, Bunny) by under 0.2 %.
 pub const LOOSE_RATIO: f32 = 1.5;
 
 /// The packet's rays along one axis, as intervals: what the interval-arithmetic box test uses.
@@ -155,8 +156,10 @@ impl Packet {
         let first = active.trailing_zeros() as usize;
         let full = active == u32::MAX >> (32 - LANES);
         self.loose = false;
-        for a in 0..3 {
-            if !full {
+        if !full {
+            // A separate loop: inside the axis loop below, the lane flags were computed (and
+            // spilled) for every packet.
+            for a in 0..3 {
                 let (of, df) = (self.o[a][first], self.d[a][first]);
                 for l in 0..LANES {
                     let on = active & (1 << l) != 0;
@@ -164,15 +167,11 @@ impl Packet {
                     self.d[a][l] = if on { self.d[a][l] } else { df };
                 }
             }
+        }
+        for a in 0..3 {
             let (o, d, inv) = (&self.o[a], &self.d[a], &mut self.inv[a]);
-            let mut neg = true;
-            let mut pos = true;
-            let mut infinite = false;
             for l in 0..LANES {
                 inv[l] = 1.0 / d[l];
-                neg &= d[l].is_sign_negative();
-                pos &= d[l].is_sign_positive();
-                infinite |= inv[l].is_infinite();
             }
             let (o_lo, o_hi) = if common_origin {
                 (o[0], o[0])
@@ -180,6 +179,14 @@ impl Packet {
                 (reduce(o, fmin), reduce(o, fmax))
             };
             let (i_lo, i_hi) = (reduce(inv, fmin), reduce(inv, fmax));
+            // Signs and infinities from the extremes, not from flags per lane (those made the
+            // loop above scalar, a spilled flag per lane: 10 % of a Bunny 1024² view). `1 / d`
+            // has the sign of `d` and is zero only for an infinite `d`, so every direction is
+            // negative iff the largest inverse is below zero, and some inverse is infinite iff
+            // an extreme is. An infinite (or NaN) direction component leaves the axis `free`,
+            // which only skips its bound.
+            let (neg, pos) = (i_hi < 0.0, i_lo > 0.0);
+            let infinite = i_lo.is_infinite() | i_hi.is_infinite();
             let (m_lo, m_hi) = (i_lo.abs().min(i_hi.abs()), i_lo.abs().max(i_hi.abs()));
             self.loose |= !(neg || pos) || m_hi > LOOSE_RATIO * m_lo;
             self.ia[a] = IaAxis {
@@ -271,6 +278,13 @@ impl Packet {
     ///
     /// Conservative: each bound is an extreme of products that, rounding being monotone,
     /// bound each ray's own rounded slab distances; `0 * inf = NaN` counts as inside.
+    ///
+    /// The shift-and-or mask at the end is vectorised in pieces (lanes 0 and 5 scalar), about
+    /// a tenth of a view's instructions; not better (instructions per Dragon 1024² view):
+    /// `lo <= hi` as the occupancy test instead of `child != 0`, +0.3 %; the flags as bytes
+    /// gathered by one multiply, +0.5 %; the mask as a tree-reduced sum of powers of two,
+    /// +2.5 %; a branch-free path for packets whose three axes have a common origin and finite
+    /// inverses, +7.6 %.
     #[inline(always)]
     pub fn ia_test(&self, n: &WideNode, t_max: f32) -> (u32, [f32; WIDTH]) {
         let mut tn = [0.0f32; WIDTH];
@@ -404,7 +418,11 @@ impl Packet {
             let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
             let det = u + v + w;
             let t = ((u * az + v * bz + w * cz) * sz[l]) / det;
-            let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+            // The shared test also asks `det != 0` and `t < inf`; both are implied here: a
+            // zero `det` makes `t` infinite or NaN, and an infinite `t` is the miss value.
+            // Spelled out, LLVM turned `0 < t < inf` into integer range checks, a tenth of
+            // the kernel.
+            let ok = !mixed & (t > 0.0);
             t_out[l] = if ok { t } else { f32::INFINITY };
         }
         (t_out, zero)

@@ -17,6 +17,27 @@
 //! fewer per-ray box tests (see [`trace_packet`]) these cut the instructions of a Bunny 1024²
 //! view by 39 % and of a Dragon one by 28 % (callgrind, AVX2 path).
 //!
+//! Big meshes wait on memory: sampled (`perf record`, AVX-512), the first read of a leaf
+//! triangle was the hottest instruction of a Dragon 1024² view, so a pushed child's node or
+//! triangles are prefetched at push time (Dragon 41.4 -> 36.2 ms per view on one thread;
+//! prefetching every child that passes the interval test, before the per-ray test, was
+//! slower: 37.9 -> 40.9 ms).
+//!
+//! Several per-lane flag loops compiled to scalar code with a spilled flag per lane; written
+//! without them (see [`Packet::load`]), and with a shorter acceptance test in the triangle
+//! kernel, a Dragon view takes 390M -> 345M instructions (callgrind, AVX2 path) and a Bunny
+//! one 231M -> 195M. Measured and not kept (instructions per 1024² view, callgrind, AVX2
+//! path, the four `fibonacci:4` views):
+//! - the triangle test on the half of the packet holding the leaf's rays (8 lanes), where the
+//!   other half has none: Dragon -1.2 %, Bunny -0.4 %; LLVM unrolls the 8-lane loop and
+//!   vectorises it in pieces, with inserts and extracts, where the 16-lane loop is
+//!   loop-vectorised. A leaf triangle is tested for 3.4 rays on average (a Dragon 1024²
+//!   view; 23 % of the tests for one ray);
+//! - a scalar test ([`Packet::triangle`]'s operations on one lane) for leaves entered by one
+//!   ray: Dragon -2.3 %, Bunny +1.3 %;
+//! - the best hits kept in registers through a leaf (selects instead of masked stores):
+//!   Dragon +1.8 %, Bunny +0.9 %, wall time no better.
+//!
 //! Exactness (same image as `naive` bit for bit): every triangle test is the shared watertight
 //! test (the lane kernel repeats its operations; lanes needing the f64 fallback call it), the
 //! nearest hit follows `Hit::update` (smaller `t`, then lower index), and every cull keeps boxes
@@ -33,11 +54,12 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::packet::{lanes_max, Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
-use super::wide::{leaf_of, Bvh, WIDTH};
+use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
 use crate::intersect::Hit;
 use crate::mesh::Mesh;
+use crate::methods::raster::setup::prefetch;
 use crate::methods::{depth_value, Counters, Method, RenderOptions, Rendered, Renderer};
 
 /// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
@@ -101,12 +123,14 @@ fn trace_packet<const STATS: bool>(
     c: &mut Counters,
 ) -> Best {
     let mut best = Best {
-        t: [f32::NEG_INFINITY; LANES],
+        t: [f32::INFINITY; LANES],
         id: [u32::MAX; LANES],
     };
-    for l in 0..LANES {
-        if pk.active & (1 << l) != 0 {
-            best.t[l] = f32::INFINITY;
+    if pk.active != u32::MAX >> (32 - LANES) {
+        for l in 0..LANES {
+            if pk.active & (1 << l) == 0 {
+                best.t[l] = f32::NEG_INFINITY;
+            }
         }
     }
     if bvh.nodes.is_empty() {
@@ -181,6 +205,7 @@ fn trace_packet<const STATS: bool>(
             if rays == 0 {
                 continue;
             }
+            prefetch_child(bvh, node.child[lane]);
             // Insertion sort, descending by entry bound.
             let mut j = n;
             while j > 0 && order[j - 1].0 < t_near[lane] {
@@ -199,6 +224,26 @@ fn trace_packet<const STATS: bool>(
         }
     }
     best
+}
+
+/// Starts loading what a pushed child will read: its triangles (a leaf) or its node.
+/// Traversal waits on these loads on big meshes: sampled, the first read of a leaf triangle
+/// was the hottest instruction of a Dragon 1024² view.
+#[inline(always)]
+fn prefetch_child(bvh: &Bvh, code: u32) {
+    match leaf_of(code) {
+        Some((first, count)) => {
+            let tris = &bvh.tris[first..first + count];
+            prefetch(tris.as_ptr());
+            prefetch(tris.as_ptr_range().end.cast::<u8>().wrapping_sub(1));
+        }
+        None => {
+            let p = (&bvh.nodes[code as usize] as *const WideNode).cast::<u8>();
+            for line in 0..4 {
+                prefetch(p.wrapping_add(64 * line));
+            }
+        }
+    }
 }
 
 /// Traces the band of pixel rows `v0..v0 + PACKET_H` into `depth` / `ids` (the band's rows,
