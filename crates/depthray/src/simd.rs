@@ -31,6 +31,19 @@ impl SimdLevel {
     }
 }
 
+/// A prefetch of the cache line at `p` (none off x86-64).
+#[inline(always)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, whatever the address.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// The best level this CPU supports.
 pub fn detected() -> SimdLevel {
     #[cfg(target_arch = "x86_64")]

@@ -59,8 +59,8 @@ use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
 use crate::intersect::Hit;
 use crate::mesh::Mesh;
-use crate::methods::raster::setup::prefetch;
 use crate::methods::{depth_value, Counters, Method, RenderOptions, Rendered, Renderer};
+use crate::simd::prefetch;
 
 /// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
 pub struct BvhMethod {

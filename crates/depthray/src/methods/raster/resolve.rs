@@ -17,12 +17,13 @@
 //! corner coordinates and the scalar tail per lane ate the gain.
 
 use super::frame::Frame;
-use super::setup::{prefetch, TILE};
+use super::setup::TILE;
 use crate::camera::{Ray, RayGrid};
 use crate::geom::Vec3;
 use crate::image::DepthKind;
 use crate::intersect::PreparedRay;
 use crate::mesh::Mesh;
+use crate::simd::prefetch;
 
 /// The output image, written tile by tile from several threads.
 pub struct ImageOut {

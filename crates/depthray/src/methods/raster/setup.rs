@@ -8,6 +8,7 @@ use super::frame::{round_ne, Frame};
 use crate::camera::{Pose, Projection};
 use crate::geom::{DVec3, Vec3};
 use crate::mesh::Mesh;
+use crate::simd::prefetch;
 
 /// `x` of a vertex outside some clipping plane: its triangles take the clipped path. (A
 /// snapped coordinate is below 2^30 in magnitude, so it never equals this.)
@@ -631,19 +632,6 @@ fn setup_chunk_body(
     let n = frags.n;
     bin_fragments(bins, n, tiling);
     bin_setups(bins, tmp, tiling);
-}
-
-/// A prefetch of the cache line at `p` (none off x86-64).
-#[inline(always)]
-pub fn prefetch<T>(p: *const T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults, whatever the address.
-    #[allow(unused_unsafe)]
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }
 
 /// The fragments of one chunk: `buf[..n]`. The buffer only grows (it is kept from view to
