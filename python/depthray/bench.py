@@ -251,6 +251,9 @@ class Result:
     note: str = ""
 
 
+# Pause before each runner is timed (see run_job).
+RUNNER_PAUSE_S = 0.1
+
 # Relative depth difference above which a pixel hit by both images counts as a different surface
 # (f32 rounding of two correct tests is ~1e-6; a different triangle at a crack or a silhouette is
 # far more).
@@ -277,6 +280,10 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     images: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
     for rnd in range(repeat + 1):  # round 0 is the warm-up
         for r in runners:
+            # Let the previous runner's worker threads go idle first: thread pools that spin
+            # after a parallel region (TBB under Embree and Open3D, Dr.Jit's) otherwise take a
+            # core from whoever is timed next.
+            time.sleep(RUNNER_PAUSE_S)
             t0 = time.perf_counter()
             state = r.build(V, F, mesh, n, size)
             build = time.perf_counter() - t0
