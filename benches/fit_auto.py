@@ -1,9 +1,10 @@
 """Fits the cost model of the `auto` method (`crates/depthray/src/methods/auto.rs`) to a
 `depthray bench` result, so that its constants come from a measured run, not from guesses.
 
-    python benches/fit_auto.py out/bench/bench.json
+    python benches/fit_auto.py out/bench/bench.json [more bench.json ...]
 
-For `bvh` and for `raster`, the time per view of every job at the largest thread count is fitted
+For `bvh` and for `raster`, the time per view of every job at the largest thread count (of every
+run given: several runs average out the noise of a shared machine) is fitted
 as `a*T + b*P + c*min(T, P)` (T triangles, P pixels), by least squares on the relative error
 (each row divided by its measured time); the BVH build per triangle is the median over the jobs.
 Prints the coefficients in nanoseconds, and the model against every measured job.
@@ -37,13 +38,15 @@ def fit(results: list, method: str, threads: int):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("bench_json", help="bench.json written by `depthray bench`")
+    ap.add_argument("bench_json", nargs="+", help="bench.json written by `depthray bench`")
     args = ap.parse_args(argv)
-    try:
-        with open(args.bench_json) as f:
-            results = json.load(f)["results"]
-    except (OSError, ValueError, KeyError) as e:
-        sys.exit(f"fit_auto: cannot read {args.bench_json}: {e}")
+    results = []
+    for path in args.bench_json:
+        try:
+            with open(path) as f:
+                results += json.load(f)["results"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            sys.exit(f"fit_auto: cannot read {path}: {e}")
     threads = max(r["threads"] for r in results)
     for method in ("bvh", "raster"):
         coef, build, labels, pred, meas = fit(results, method, threads)

@@ -2,9 +2,9 @@
 //! the image size and the number of views, with a cost model measured on this project's
 //! benchmark machine (2-core AMD EPYC, both threads; `depthray bench`).
 //!
-//! Model (seconds, both threads), fitted (least squares on relative error) to `depthray bench`
-//! on the Bunny and the Dragon at 256² and 1024² (BENCHMARKS.md, the run of 12:31), with
-//! `M = min(T, P)`:
+//! Model (seconds, both threads), fitted by `benches/fit_auto.py` (least squares on relative
+//! error) to two runs of `depthray bench` on the Bunny and the Dragon at 256² and 1024², both
+//! projections (BENCHMARKS.md, the runs of 14:50 and 15:00), with `M = min(T, P)`:
 //!
 //! - `bvh` = [`BVH_BUILD_PER_TRIANGLE`] × T + views × ([`BVH_PER_TRIANGLE_VIEW`] × T +
 //!   [`BVH_PER_RAY`] × P + [`BVH_PER_MIN`] × M);
@@ -15,11 +15,14 @@
 //! triangles most triangles cover no centre (`raster` drops them after a box test; the BVH's
 //! leaves hold several per ray), when they are smaller each triangle costs a full setup and
 //! its own leaf visits. Without it the fit was off by 40 % for `raster` on the Dragon at
-//! 1024². The fit's worst error on the four jobs is 9 % (`bvh`) and 11 % (`raster`).
+//! 1024². The fit is within 17 % on 29 of the 32 measured jobs and within 27 % on all
+//! (`bvh`, Bunny ortho 256²), about the spread between the two runs themselves.
 //!
-//! With these, `raster` wins every job of the benchmark, and the BVH pays off only for many
-//! views of a dense mesh at high resolution (about 100 views of the Dragon at 1024², where its
-//! per-view cost is 2 ms lower and its 0.19 s build is amortised).
+//! With these, `raster` wins every job of the benchmark. A view of `bvh` is no cheaper than
+//! one of `raster` on these meshes (the Dragon at 1024²: 18–23 ms against 17–21 ms measured),
+//! so its 0.18 s build never pays off there; the model has it win only where triangles far
+//! outnumber pixels and views are many (a 10-million-triangle mesh at 256²: from about 200
+//! views), by extrapolation.
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
@@ -31,19 +34,19 @@
 use super::Method;
 
 /// Seconds per triangle of a BVH build (Dragon: 0.18 s / 871k).
-pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.22e-6;
+pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.207e-6;
 /// Seconds per triangle per view of BVH tracing.
-pub const BVH_PER_TRIANGLE_VIEW: f64 = 8.8e-9;
+pub const BVH_PER_TRIANGLE_VIEW: f64 = 5.47e-9;
 /// Seconds per ray of BVH tracing.
-pub const BVH_PER_RAY: f64 = 10.5e-9;
+pub const BVH_PER_RAY: f64 = 10.76e-9;
 /// Seconds per `min(triangles, pixels)` of BVH tracing.
-pub const BVH_PER_MIN: f64 = 11.3e-9;
+pub const BVH_PER_MIN: f64 = 6.44e-9;
 /// Seconds per triangle of rasterising one view (transform, box test).
-pub const RASTER_PER_TRIANGLE: f64 = 5.7e-9;
+pub const RASTER_PER_TRIANGLE: f64 = 5.88e-9;
 /// Seconds per pixel of rasterising one view (coverage, depth test, final ray test).
-pub const RASTER_PER_PIXEL: f64 = 5.6e-9;
+pub const RASTER_PER_PIXEL: f64 = 6.83e-9;
 /// Seconds per `min(triangles, pixels)` of rasterising one view (setup, binning, fragments).
-pub const RASTER_PER_MIN: f64 = 22.6e-9;
+pub const RASTER_PER_MIN: f64 = 5.67e-9;
 /// Relative margin within which `bvh` is preferred over `raster`.
 pub const PREFER_BVH_WITHIN: f64 = 0.1;
 
@@ -100,14 +103,17 @@ mod tests {
     }
 
     #[test]
-    fn few_views_rasterise_many_big_views_of_a_dense_mesh_amortise_the_bvh() {
+    fn the_benchmark_rasterises_and_only_many_views_of_a_very_dense_mesh_amortise_the_bvh() {
         let dragon = 871_414;
-        assert_eq!(choose(dragon, &plan(1, 256)), Method::Raster);
-        assert_eq!(choose(dragon, &plan(20, 256)), Method::Raster);
-        assert_eq!(choose(dragon, &plan(4, 1024)), Method::Raster);
-        assert_eq!(choose(dragon, &plan(200, 1024)), Method::Bvh);
+        for views in [1, 20, 200] {
+            assert_eq!(choose(dragon, &plan(views, 256)), Method::Raster);
+            assert_eq!(choose(dragon, &plan(views, 1024)), Method::Raster);
+        }
+        let dense = 10_000_000;
+        assert_eq!(choose(dense, &plan(20, 256)), Method::Raster);
+        assert_eq!(choose(dense, &plan(1000, 256)), Method::Bvh);
         let (b, r) = estimates(dragon, &plan(20, 256));
-        // Within a factor two of what `depthray bench` measured (0.37 s and 0.15 s).
+        // Within a factor two of what `depthray bench` measured (0.27–0.33 s and 0.13–0.14 s).
         assert!(
             (0.18..0.74).contains(&b) && (0.075..0.3).contains(&r),
             "{b} {r}"
