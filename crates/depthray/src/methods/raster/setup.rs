@@ -307,7 +307,6 @@ fn shape(
 /// Dead end: the planes of a whole block as lane arrays (keys gathered for all 16 lanes,
 /// vector divisions), for blocks of at least 4 survivors, in place of this per survivor:
 /// Dragon 1024², one thread, 36.4 → 39.2 ms (best of 4 alternating runs).
-
 #[inline(always)]
 pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
     let (x, y) = (s.x, s.y);
