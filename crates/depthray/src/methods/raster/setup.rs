@@ -735,7 +735,11 @@ impl BoxBlock {
 /// functions (the form of `tile::raster_pairs`) taking boxes of up to 4x4 centres into this
 /// path made the Dragon at 1024² slower, 47 -> 53 ms CPU at one thread (58 ms with the grid
 /// vectorised): the extra fragments and the per-fragment loop cost more than the tile pass
-/// they saved.
+/// they saved. Tried again with this block kernel (16 candidates, every box of up to 4x4
+/// centres in a tile): Dragon 1024² 436M -> 408M instructions a view (the tile pass 115M ->
+/// 67M, the setup pass 169M -> 190M), but no faster (one thread 34.9 vs 34.8 ms, two 17.4 vs
+/// 17.1 ms) and the Bunny slower (15.9 -> 16.6 ms): the fragments' stores, sort and loads are
+/// memory traffic that the instruction count does not see.
 #[inline(always)]
 fn block_cover(frame: &Frame, bb: &BoxBlock) -> BlockCover {
     const L: usize = BOX_LANES;
