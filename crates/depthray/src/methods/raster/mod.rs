@@ -96,15 +96,19 @@
 //! triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
 //! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
 //! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent
-//! already); at 256² (20 views, another job loading the machine) 13.1–15.0 → 11.0–13.1 ms CPU
-//! a view. Not built: the order would cost every `Raster` a sort and a copy of its mesh
-//! (about 19 MB for the Dragon) against ~2 ms a view at 256² and nothing at 1024². What remains in the setup pass is the box pass's gathers and the depth plane's
-//! two divisions (changing those changes the keys' bits, so the reference hashes). The targets
-//! of the issue (Dragon 1024² at most 20 ms on 2 threads, Bunny well under 10 ms) could not be
-//! checked on the loaded machine, where 2 threads ran on about one core. Against the faster
-//! `bvh` of main at 9a26b97 (8-wide nodes, cheaper packets; this raster on top, same runs,
-//! load 4–5): Dragon 1024² 47–64 ms vs `bvh` 49–62 ms, a tie; Bunny 1024² 17–23 vs 25–30 ms;
-//! Dragon 256² 16.2–17.7 vs 18.0–19.0 ms a view.
+//! already); at 256² (20 views, another job loading the machine) 13.1–15.0 → 11.0–13.1 ms
+//! CPU a view. Not built: the order would cost every `Raster` a sort and a copy of its mesh
+//! (about 19 MB for the Dragon) against ~2 ms a view at 256² and nothing at 1024². What
+//! remains in the setup pass is the box pass's gathers and the depth plane's two divisions
+//! (changing those changes the keys' bits, so the reference hashes).
+//!
+//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md, runs of 14:50 and 15:00):
+//! Bunny 1024² 7.0–9.2 ms against 10.4–13.4; Dragon 1024² orthographic 19.9–20.6 against
+//! 21.8–22.7; Dragon 1024² perspective 17.1–19.7 against 18.2–18.7 ms, a tie within the
+//! spread of the runs (`bvh` got faster in the same session: prefetches, a scalar loop made
+//! vector). On the Dragon `raster` sets up all 871k triangles per view where the BVH touches
+//! the leaves near its rays; what is left to gain per triangle is memory traffic (setups and
+//! fragments written, sorted and read: see the dead ends in [`setup`]).
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
