@@ -334,7 +334,10 @@ pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
 /// order of setups and fragments does not matter.
 ///
 /// Dead end: binning indices into one `Vec<Setup>` instead of copies left the raster pass
-/// waiting on a cache miss per triangle (half its time, by `perf annotate`).
+/// waiting on a cache miss per triangle (half its time, by `perf annotate`). Tried again with
+/// the setups of each chunk kept in triangle order, `u32` indices binned, and the setup four
+/// ahead prefetched in the tile pass: Dragon 1024² 35.1 → 36.5 ms at one thread, 17.8 → 18.5
+/// ms at two (best of 4 alternating runs).
 #[derive(Default)]
 pub struct Bins {
     pub start: Vec<u32>,
