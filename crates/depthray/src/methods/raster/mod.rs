@@ -85,7 +85,12 @@
 //! 1024² 47 → 53 ms, 58 ms vectorised); vertex position and key in one 16-byte record (twice
 //! the lines in the box pass). Neutral, within the noise: skipping empty row segments in the
 //! raster, loading keys only for small triangles that cover a centre, nested loops instead of
-//! `flat_map` in the binning. Not tried: back-face culling is not allowed (the methods are
+//! `flat_map` in the binning; in the tile pass, prefetching the first setup and fragment of
+//! the tile two chunks ahead (Dragon 1024², one thread, best of 9, three alternating runs:
+//! 35.7–37.1 → 36.3–38.4 ms) or the fragment z-test as lane masks and bit selects (LLVM
+//! compiles it to a branch; 36.3–37.1 → 36.4–36.6 ms); chunks of 2^15 triangles instead of
+//! 2^14 (two threads, best of six alternating runs 18.8 against 19.2 ms, each spreading over
+//! 19–27 ms). Not tried: back-face culling is not allowed (the methods are
 //! double-sided), and a hierarchical z-test was not built: it needs depth before the
 //! triangles that would use it (a second pass or front-to-back order), and at a depth
 //! complexity of ~2.3 (Dragon 1024²) the fragment z-test it could skip is cheap next to the
