@@ -90,7 +90,8 @@
 //! 35.7–37.1 → 36.3–38.4 ms) or the fragment z-test as lane masks and bit selects (LLVM
 //! compiles it to a branch; 36.3–37.1 → 36.4–36.6 ms); chunks of 2^15 triangles instead of
 //! 2^14 (two threads, best of six alternating runs 18.8 against 19.2 ms, each spreading over
-//! 19–27 ms). Not tried: back-face culling is not allowed (the methods are
+//! 19–27 ms); the large setups' triangle-order buffer kept per thread (hot in L2) instead of
+//! per chunk (best of five, two threads: 18.0 → 17.9 ms; one thread 35.6 → 35.2 ms). Not tried: back-face culling is not allowed (the methods are
 //! double-sided), and a hierarchical z-test was not built: it needs depth before the
 //! triangles that would use it (a second pass or front-to-back order), and at a depth
 //! complexity of ~2.3 (Dragon 1024²) the fragment z-test it could skip is cheap next to the
