@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use super::clip::clip_triangle;
 use super::frame::{round_ne, Frame};
+use super::tile::top_left_bias;
 use crate::camera::{Pose, Projection};
 use crate::geom::{DVec3, Vec3};
 use crate::mesh::Mesh;
@@ -205,24 +206,11 @@ fn centre_box(frame: &Frame, xmin: i32, xmax: i32, ymin: i32, ymax: i32) -> [i32
     ]
 }
 
-/// Sets up a triangle, or `None` when its bounding box holds no sampled pixel centre (the
+/// A triangle's setup before the depth plane (`plane` left zero), with its keys in corner
+/// order for [`set_plane`], or `None` when its bounding box holds no sampled pixel centre (the
 /// usual case for sub-pixel triangles) or its snapped area is zero (it can cover nothing but
-/// centres on its own line; `naive` rejects `det == 0` too).
-#[inline(always)]
-pub fn setup(
-    frame: &Frame,
-    xy: [[i32; 2]; 3],
-    key: [f64; 3],
-    index: u32,
-    stride: u32,
-) -> Option<Setup> {
-    let (mut s, k) = setup_shape(frame, xy, key, index, stride)?;
-    set_plane(frame, &mut s, k);
-    Some(s)
-}
-
-/// The part of [`setup`] before the depth plane: box, rejects and oriented corners (`plane`
-/// left zero), and the keys in corner order for [`set_plane`].
+/// centres on its own line; `naive` rejects `det == 0` too). The clipped path's per-triangle
+/// form of what [`box_lanes`] and [`block_cover`] do for a block.
 #[inline(always)]
 pub fn setup_shape(
     frame: &Frame,
@@ -233,47 +221,14 @@ pub fn setup_shape(
 ) -> Option<(Setup, [f64; 3])> {
     let xs = xy.map(|p| p[0]);
     let ys = xy.map(|p| p[1]);
-    let b = centre_box(
+    let [u0, u1, v0, v1] = centre_box(
         frame,
         xs[0].min(xs[1]).min(xs[2]),
         xs[0].max(xs[1]).max(xs[2]),
         ys[0].min(ys[1]).min(ys[2]),
         ys[0].max(ys[1]).max(ys[2]),
     );
-    if b[0] > b[1] || b[2] > b[3] {
-        return None;
-    }
-    let (s, neg) = shape(xs, ys, b, index, stride)?;
-    Some((s, orient(key, neg)))
-}
-
-/// No sampled row (`row_stride`) among the box's rows `v0..=v1`. (The plane stays relative
-/// to the unrounded `v0`, so keys do not depend on the stride.)
-#[inline(always)]
-fn no_sampled_row(v0: i32, v1: i32, stride: u32) -> bool {
-    stride > 1 && (v0 as u32).div_ceil(stride) * stride > v1 as u32
-}
-
-/// Corners 1 and 2 of `k` swapped when `neg` (as [`shape`] swaps them).
-#[inline(always)]
-fn orient<T: Copy>(k: [T; 3], neg: bool) -> [T; 3] {
-    let (k1, k2) = (k[1], k[2]);
-    [k[0], if neg { k2 } else { k1 }, if neg { k1 } else { k2 }]
-}
-
-/// [`setup_shape`] from a non-empty centre box `b` (from [`centre_box`]), without the keys:
-/// whether corners 1 and 2 were swapped comes back instead (see [`orient`]), so that keys
-/// are loaded only where they are used.
-#[inline(always)]
-fn shape(
-    xs: [i32; 3],
-    ys: [i32; 3],
-    b: [i32; 4],
-    index: u32,
-    stride: u32,
-) -> Option<(Setup, bool)> {
-    let [u0, u1, v0, v1] = b;
-    if no_sampled_row(v0, v1, stride) {
+    if u0 > u1 || v0 > v1 || no_sampled_row(v0, v1, stride) {
         return None;
     }
     let (x, y) = (xs.map(|c| c as i64), ys.map(|c| c as i64));
@@ -285,23 +240,45 @@ fn shape(
     // mesh's triangles in a view is as good as random, a branch on it would mispredict about
     // half the time.
     let neg = area2 < 0;
-    let (x, y) = (orient(xs, neg), orient(ys, neg));
-    Some((
-        Setup {
-            x,
-            y,
-            plane: [0.0; 3],
-            u0: u0 as u16,
-            u1: u1 as u16,
-            v0: v0 as u16,
-            v1: v1 as u16,
-            index,
-        },
-        neg,
-    ))
+    let s = Setup {
+        x: orient(xs, neg),
+        y: orient(ys, neg),
+        plane: [0.0; 3],
+        u0: u0 as u16,
+        u1: u1 as u16,
+        v0: v0 as u16,
+        v1: v1 as u16,
+        index,
+    };
+    Some((s, orient(key, neg)))
 }
 
-/// The depth plane of [`setup`] through the snapped corners, in pixels from the first centre.
+/// No sampled row (`row_stride`) among the box's rows `v0..=v1`. (The plane stays relative
+/// to the unrounded `v0`, so keys do not depend on the stride.)
+#[inline(always)]
+fn no_sampled_row(v0: i32, v1: i32, stride: u32) -> bool {
+    stride > 1 && (v0 as u32).div_ceil(stride) * stride > v1 as u32
+}
+
+/// Whether the non-empty centre box `[u0, u1] x [v0, v1]` takes the small path: at most
+/// [`SMALL_CENTRES`] centres, in one tile. (Branch-free, for the lane loop of [`box_lanes`].)
+#[inline(always)]
+fn small_box(u0: i32, u1: i32, v0: i32, v1: i32) -> bool {
+    let tb = TILE.trailing_zeros();
+    // Both factors are positive for a non-empty box.
+    let centres = (u1 - u0 + 1).wrapping_mul(v1 - v0 + 1);
+    (centres <= SMALL_CENTRES) & ((u0 >> tb) == (u1 >> tb)) & ((v0 >> tb) == (v1 >> tb))
+}
+
+/// Corners 1 and 2 of `k` swapped when `neg` (as [`setup_shape`] and [`block_cover`] swap
+/// them).
+#[inline(always)]
+fn orient<T: Copy>(k: [T; 3], neg: bool) -> [T; 3] {
+    let (k1, k2) = (k[1], k[2]);
+    [k[0], if neg { k2 } else { k1 }, if neg { k1 } else { k2 }]
+}
+
+/// The depth plane of a setup through its snapped corners, in pixels from the first centre.
 /// (Dividing by `one`, a power of two, is the exact multiplication by its inverse.)
 ///
 /// Dead end: the planes of a whole block as lane arrays (keys gathered for all 16 lanes,
@@ -446,7 +423,6 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBloc
     let mut clipped = [false; L];
     let mut some = [false; L];
     let mut small = [false; L];
-    let tb = TILE.trailing_zeros();
     for l in 0..L {
         let xmin = x[0][l].min(x[1][l]).min(x[2][l]);
         let [u0, u1, v0, v1] = centre_box(
@@ -459,12 +435,7 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBloc
         // `CLIPPED` is `i32::MIN`, below every snapped coordinate.
         clipped[l] = xmin == CLIPPED;
         some[l] = (xmin != CLIPPED) & (u0 <= u1) & (v0 <= v1);
-        // (Sizes of non-empty boxes only: both factors are then positive.)
-        let centres = (u1 - u0 + 1).wrapping_mul(v1 - v0 + 1);
-        small[l] = some[l]
-            & (centres <= SMALL_CENTRES)
-            & ((u0 >> tb) == (u1 >> tb))
-            & ((v0 >> tb) == (v1 >> tb));
+        small[l] = some[l] & small_box(u0, u1, v0, v1);
         (out.u0[l], out.u1[l], out.v0[l], out.v1[l]) = (u0, u1, v0, v1);
     }
     out.clipped = lane_mask(&clipped);
@@ -617,12 +588,8 @@ fn setup_chunk_body(
                     let (a, b, c) = (snapped[0], snapped[i], snapped[i + 1]);
                     let (xy, key) = ([a.0, b.0, c.0], [a.1, b.1, c.1]);
                     if let Some((mut s, k)) = setup_shape(frame, xy, key, index, stride) {
-                        let tl = TILE as u16;
-                        let centres = (s.u1 - s.u0 + 1) as i32 * (s.v1 - s.v0 + 1) as i32;
-                        if centres <= SMALL_CENTRES
-                            && s.u0 / tl == s.u1 / tl
-                            && s.v0 / tl == s.v1 / tl
-                        {
+                        let b = [s.u0, s.u1, s.v0, s.v1].map(i32::from);
+                        if small_box(b[0], b[1], b[2], b[3]) {
                             // The block kernel on one lane (the corners are oriented
                             // already, so it swaps nothing).
                             let hit = block_cover(frame, &BoxBlock::single(&s)).hit[0];
@@ -772,11 +739,10 @@ fn block_cover(frame: &Frame, bb: &BoxBlock) -> BlockCover {
         for e in 0..3 {
             let (a, b) = (e, (e + 1) % 3);
             let (dx, dy) = (d(xs, a, b), d(ys, a, b));
-            // The top-left rule (see `tile`): -1 unless the edge is left or top.
-            let bias = -(((dy >= 0) & ((dy != 0) | (dx <= 0))) as i64);
+            // `tile::edge_at` in lane form: `i32` differences, widening products.
             let e0 = wide(dx, py0.wrapping_sub(ys[a]))
                 .wrapping_sub(wide(dy, px0.wrapping_sub(xs[a])))
-                .wrapping_add(bias);
+                .wrapping_add(top_left_bias(dx as i64, dy as i64));
             let g0 = (e0 >> sb) as i32;
             for j in 0..8 {
                 let g = g0

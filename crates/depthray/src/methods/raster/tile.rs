@@ -22,6 +22,31 @@ pub const LANES: usize = 8;
 /// starting anywhere in the tile stays in the buffer.
 pub const SLACK: usize = LANES;
 
+/// The fill rule's bias of the edge `(dx, dy)`: 0 on a left or top edge, -1 on the others.
+/// (As written LLVM makes it selects, and vectorises it in `setup`'s block kernel; the same
+/// test as a mask of `&` and `|` cost the tile pass 1 % more instructions.)
+#[inline(always)]
+pub fn top_left_bias(dx: i64, dy: i64) -> i64 {
+    if dy < 0 || (dy == 0 && dx > 0) {
+        0
+    } else {
+        -1
+    }
+}
+
+/// Edge `k` of the corners `(x, y)` (from corner `k` to corner `k + 1`): its `(dx, dy)` and
+/// its edge function at `(px, py)`, fill-rule bias included (covered iff `>= 0`).
+#[inline(always)]
+pub fn edge_at(x: [i64; 3], y: [i64; 3], k: usize, px: i64, py: i64) -> (i64, i64, i64) {
+    let (a, b) = (k, (k + 1) % 3);
+    let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+    (
+        dx,
+        dy,
+        dx * (py - y[a]) - dy * (px - x[a]) + top_left_bias(dx, dy),
+    )
+}
+
 /// What the rasterizer does with covered pixel centres.
 pub trait Sink {
     /// Pixel `local` of the tile (row-major, tile-sized rows) is covered by triangle `index`
@@ -140,10 +165,7 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
     let mut step_seg = [0i64; 3];
     let mut step_v = [0i64; 3];
     for k in 0..3 {
-        let (a, b) = (k, (k + 1) % 3);
-        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-        let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
-        let e0 = dx * (py - y[a]) - dy * (px - x[a]) + bias;
+        let (dx, dy, e0) = edge_at(x, y, k, px, py);
         let step_u = -dy * one;
         for (l, e) in e_row[k].iter_mut().enumerate() {
             *e = e0.wrapping_add(step_u.wrapping_mul(l as i64));
@@ -229,10 +251,7 @@ fn raster_pairs<S: Sink>(
     let mut g = [[0i32; 2 * L]; 3];
     let mut step = [0i32; 3];
     for k in 0..3 {
-        let (a, b) = (k, (k + 1) % 3);
-        let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
-        let bias = if dy < 0 || (dy == 0 && dx > 0) { 0 } else { -1 };
-        let e0 = dx * (py - y[a]) - dy * (px - x[a]) + bias;
+        let (dx, dy, e0) = edge_at(x, y, k, px, py);
         // `G` and the corner differences fit in `i32` (see above): the lanes are `i32`
         // multiply-adds (native at every SIMD level; 64-bit lane products are emulated
         // without AVX-512 DQ). A second row `v + st` is used only when it lies in the
