@@ -826,11 +826,7 @@ fn bin_fragments(bins: &mut Bins, n_frags: usize, tiling: Tiling) {
     for f in tmp {
         fs[(f.local >> TILE_PIXEL_BITS) as usize + 1] += 1;
     }
-    for t in 0..n {
-        fs[t + 1] += fs[t];
-    }
-    bins.cursor.clear();
-    bins.cursor.extend_from_slice(&fs[..n]);
+    starts_and_cursor(fs, &mut bins.cursor);
     // Grow-only, like `tmp_frags`: every slot read is written below.
     if bins.frags.len() < n_frags {
         bins.frags.resize(n_frags, Fragment::ZERO);
@@ -844,6 +840,17 @@ fn bin_fragments(bins: &mut Bins, n_frags: usize, tiling: Tiling) {
         };
         bins.cursor[t] += 1;
     }
+}
+
+/// The counting sorts' middle step: `start[t + 1]` holding the count of tile `t` becomes the
+/// first slot of tile `t + 1` (prefix sums), and `cursor` the first slot of every tile.
+fn starts_and_cursor(start: &mut [u32], cursor: &mut Vec<u32>) {
+    let n = start.len() - 1;
+    for t in 0..n {
+        start[t + 1] += start[t];
+    }
+    cursor.clear();
+    cursor.extend_from_slice(&start[..n]);
 }
 
 /// The large setups of `tmp` by tile (counting sort), copied into every tile they overlap.
@@ -875,12 +882,8 @@ fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
             }
         }
     }
-    for t in 0..n {
-        start[t + 1] += start[t];
-    }
+    starts_and_cursor(start, &mut bins.cursor);
     let total = start[n] as usize;
-    bins.cursor.clear();
-    bins.cursor.extend_from_slice(&start[..n]);
     // Grow-only (kept from view to view): every slot read is overwritten below.
     if let Some(first) = tmp.first() {
         if bins.setups.len() < total {
