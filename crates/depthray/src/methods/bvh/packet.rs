@@ -24,6 +24,9 @@ pub const PACKET_H: u32 = 4;
 
 pub type F = [f32; LANES];
 
+/// The `active` mask of a packet whose every lane holds a ray.
+pub const ALL_LANES: u32 = u32::MAX >> (32 - LANES);
+
 /// Relative slack of every conservative box comparison (far slab distance and the best hit
 /// distance are multiplied by it). pbrt's robust slab test needs `1 + 2 * gamma(3)`
 /// (`gamma(n) = n eps / (1 - n eps)`, `eps = 2^-24`, about `1 + 3.6e-7`) to absorb its own
@@ -154,7 +157,7 @@ impl Packet {
         self.active = active;
         self.framed = false;
         let first = active.trailing_zeros() as usize;
-        let full = active == u32::MAX >> (32 - LANES);
+        let full = active == ALL_LANES;
         self.loose = false;
         if !full {
             // A separate loop: inside the axis loop below, the lane flags were computed (and
@@ -259,14 +262,20 @@ impl Packet {
     pub fn from_rays(rays: &[Ray; LANES], active: u32) -> Packet {
         let mut p = Packet::empty();
         for (l, r) in rays.iter().enumerate() {
-            let (ro, rd) = (r.origin.to_array(), r.dir.to_array());
-            for a in 0..3 {
-                p.o[a][l] = ro[a];
-                p.d[a][l] = rd[a];
-            }
+            p.set_ray(l, r);
         }
         p.load(active, false);
         p
+    }
+
+    /// Lane `l`'s origin and direction (before [`Packet::load`]).
+    #[inline(always)]
+    pub fn set_ray(&mut self, l: usize, r: &Ray) {
+        let (ro, rd) = (r.origin.to_array(), r.dir.to_array());
+        for a in 0..3 {
+            self.o[a][l] = ro[a];
+            self.d[a][l] = rd[a];
+        }
     }
 
     /// Interval-arithmetic test of the whole packet against every child box of `n` (Wald,
@@ -470,7 +479,7 @@ mod tests {
                     ),
                 }
             });
-            let mut pk = Packet::from_rays(&rays, u32::MAX >> (32 - LANES));
+            let mut pk = Packet::from_rays(&rays, ALL_LANES);
             pk.frame();
             for i in 0..mesh.num_triangles() {
                 let c = mesh.corners(i);

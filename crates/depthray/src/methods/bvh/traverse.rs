@@ -53,7 +53,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::packet::{lanes_max, Packet, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
+use super::packet::{lanes_max, Packet, ALL_LANES, BOX_SLACK, F, LANES, PACKET_H, PACKET_W};
 use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
@@ -126,7 +126,7 @@ fn trace_packet<const STATS: bool>(
         t: [f32::INFINITY; LANES],
         id: [u32::MAX; LANES],
     };
-    if pk.active != u32::MAX >> (32 - LANES) {
+    if pk.active != ALL_LANES {
         for l in 0..LANES {
             if pk.active & (1 << l) == 0 {
                 best.t[l] = f32::NEG_INFINITY;
@@ -278,17 +278,12 @@ fn trace_band<const STATS: bool>(
                     pk.d[a][r * W..(r + 1) * W].copy_from_slice(&d[a]);
                 }
             }
-            active = u32::MAX >> (32 - LANES);
+            active = ALL_LANES;
         } else {
             for l in 0..LANES {
                 let (u, v) = (u0 + l as u32 % PACKET_W, v0 + l as u32 / PACKET_W);
                 if u < w && v < h && v % stride == 0 {
-                    let r = grid.ray(u, v);
-                    let (ro, rd) = (r.origin.to_array(), r.dir.to_array());
-                    for a in 0..3 {
-                        pk.o[a][l] = ro[a];
-                        pk.d[a][l] = rd[a];
-                    }
+                    pk.set_ray(l, &grid.ray(u, v));
                     active |= 1 << l;
                 }
             }
