@@ -280,16 +280,25 @@ impl Counters {
     }
 }
 
-/// Converts a per-pixel nearest hit into the image's depth kind.
+/// Converts a per-pixel nearest hit into the image's depth kind (`inf` for a miss); see
+/// [`hit_depth`].
 #[inline]
-pub(crate) fn depth_value(camera: &Camera, kind: DepthKind, u: u32, v: u32, hit: &Hit) -> f32 {
+pub(crate) fn depth_value(kind: DepthKind, hit: &Hit, distance_per_z: impl FnOnce() -> f64) -> f32 {
     if !hit.is_hit() {
         return f32::INFINITY;
     }
+    hit_depth(kind, hit.t, distance_per_z)
+}
+
+/// The depth of a hit at ray parameter `t` (its z depth) in the image's kind.
+/// `distance_per_z` gives the pixel's factor, asked for distance images only:
+/// `Camera::distance_per_z`, or the same bits from the renderer's `RayGrid`.
+#[inline(always)]
+pub(crate) fn hit_depth(kind: DepthKind, t: f32, distance_per_z: impl FnOnce() -> f64) -> f32 {
     match kind {
-        DepthKind::Z => hit.t,
+        DepthKind::Z => t,
         // A hit stays a finite depth even where the distance overflows f32 (t near f32::MAX).
-        DepthKind::Distance => ((hit.t as f64 * camera.distance_per_z(u, v)) as f32).min(f32::MAX),
+        DepthKind::Distance => ((t as f64 * distance_per_z()) as f32).min(f32::MAX),
     }
 }
 
@@ -313,7 +322,8 @@ pub(crate) fn trace_rows(
             let mut c = Counters::default();
             for u in 0..w {
                 let hit = pixel(u as u32, v as u32, &mut c);
-                depth_row[u] = depth_value(camera, opts.depth, u as u32, v as u32, &hit);
+                let (uu, vv) = (u as u32, v as u32);
+                depth_row[u] = depth_value(opts.depth, &hit, || camera.distance_per_z(uu, vv));
                 id_row[u] = if hit.is_hit() {
                     hit.triangle as i32
                 } else {

@@ -148,7 +148,7 @@ impl Renderer for ZbufferNaive {
         let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
         for (i, hit) in hits.iter().enumerate() {
             let (u, v) = ((i % w) as u32, (i / w) as u32);
-            image.depth[i] = depth_value(camera, opts.depth, u, v, hit);
+            image.depth[i] = depth_value(opts.depth, hit, || camera.distance_per_z(u, v));
             image.triangle_id[i] = if hit.is_hit() {
                 hit.triangle as i32
             } else {

@@ -319,7 +319,7 @@ fn trace_band<const STATS: bool>(
                 triangle: best.id[l],
             };
             let i = (v - v0) as usize * w as usize + u as usize;
-            depth[i] = depth_value(camera, opts.depth, u, v, &hit);
+            depth[i] = depth_value(opts.depth, &hit, || grid.distance_per_z(u, v));
             ids[i] = if hit.is_hit() {
                 hit.triangle as i32
             } else {

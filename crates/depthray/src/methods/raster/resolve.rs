@@ -23,6 +23,7 @@ use crate::geom::Vec3;
 use crate::image::DepthKind;
 use crate::intersect::PreparedRay;
 use crate::mesh::Mesh;
+use crate::methods::hit_depth;
 use crate::simd::prefetch;
 
 /// The output image, written tile by tile from several threads.
@@ -132,13 +133,7 @@ pub fn resolve_tile_body(
         });
         let Some(t) = hit else { continue };
         covered += 1;
-        // `depth_value`.
-        let depth = match res.depth {
-            DepthKind::Z => t,
-            DepthKind::Distance => {
-                ((t as f64 * rays.distance_per_z(u as u32, v as u32)) as f32).min(f32::MAX)
-            }
-        };
+        let depth = hit_depth(res.depth, t, || rays.distance_per_z(u as u32, v as u32));
         let i = v * out.width + u;
         debug_assert!(u < out.width && v < out.height);
         // SAFETY: (u, v) lies in this task's tile (see `ImageOut`), inside the image.
