@@ -257,7 +257,8 @@ RUNNER_PAUSE_S = 0.1
 # Relative depth difference above which a pixel hit by both images counts as a different surface
 # (f32 rounding of two correct tests is ~1e-6; a different triangle at a crack or a silhouette is
 # far more).
-DEPTH_DIFF_REL = 1e-4
+DEPTH_DIFF_LABEL = "1e-4"  # as the report's column names it
+DEPTH_DIFF_REL = float(DEPTH_DIFF_LABEL)
 
 
 def _compare(a_z, a_ids, b_z, b_ids) -> Tuple[int, Optional[float], int]:
@@ -443,7 +444,7 @@ def _markdown(rep: dict) -> str:
         L += ["Peers not installed: " + "; ".join(rep["missing_peers"]), ""]
     res = rep["results"]
     keys = sorted({(r["mesh"], r["job"], r["threads"]) for r in res}, key=lambda k: (k[0], k[2], k[1]))
-    L += ["| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | depth ≠ Embree (> 1e-4) | mask ≠ naive (rows) |",
+    L += [f"| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | depth ≠ Embree (> {DEPTH_DIFF_LABEL}) | mask ≠ naive (rows) |",
           "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for key in keys:
         rows = [r for r in res if (r["mesh"], r["job"], r["threads"]) == key]
