@@ -212,7 +212,7 @@ fn centre_box(frame: &Frame, xmin: i32, xmax: i32, ymin: i32, ymax: i32) -> [i32
 /// centres on its own line; `naive` rejects `det == 0` too). The clipped path's per-triangle
 /// form of what [`box_lanes`] and [`block_cover`] do for a block.
 #[inline(always)]
-pub fn setup_shape(
+fn setup_shape(
     frame: &Frame,
     xy: [[i32; 2]; 3],
     key: [f64; 3],
