@@ -131,6 +131,7 @@
 //! at 1e4.
 
 pub mod clip;
+pub mod cluster;
 pub mod frame;
 pub mod render;
 pub mod resolve;

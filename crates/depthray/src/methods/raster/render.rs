@@ -2,17 +2,19 @@
 //! that stays in L1 and resolved at once: the depth written is that of the shared ray–triangle
 //! test of the winner.
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::cluster::{Order, Source};
 use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Resolve};
 use super::setup::{
-    setup_chunk, transform_vertices, Bins, ChunkView, Setup, Tiling, Vertices, TILE,
+    draw_cluster, setup_chunk, transform_vertices, Bins, ChunkView, ClusterView, Setup, Tiling,
+    Vertices, TILE,
 };
-use super::tile::{raster, CountSink, Sink, TileRect, ZSink, SLACK};
+use super::tile::{raster, Coarse, CountSink, Sink, TileRect, ZSink, SLACK};
 use crate::camera::Camera;
 use crate::image::DepthImage;
 use crate::mesh::{BoundingSphere, Mesh};
@@ -26,6 +28,8 @@ const Z_NEAR_REL: f64 = 1e-6;
 
 pub struct Raster {
     mesh: Arc<Mesh>,
+    /// The mesh in cluster order, made by the first view that uses it ([`use_clusters`]).
+    order: OnceLock<Order>,
     sphere: Option<BoundingSphere>,
     /// Buffers reused from view to view (one per concurrent render). Dead end: allocating
     /// them per view cost a page fault per 4 KiB of fresh memory — tens of MB of setups per
@@ -46,12 +50,24 @@ struct Prepared<'a> {
     frame: Frame,
     tiling: Tiling,
     bins: &'a [Bins],
+    src: Source<'a>,
+    verts: &'a Vertices,
+}
+
+/// Whether a view of `pixels` sampled pixel centres of a mesh of `triangles` sets up the
+/// mesh in cluster order, with clusters facing away deferred: when there are at least as
+/// many centres as triangles. Below, a cluster covers a few centres at most, its deferral
+/// and occlusion test cost about what they save, and the order is not worth making (Dragon:
+/// 871k triangles; 1024² views gain, 256² ones do not; see `cluster`).
+fn use_clusters(pixels: u64, triangles: usize) -> bool {
+    pixels >= triangles as u64
 }
 
 impl Raster {
     pub fn new(mesh: Arc<Mesh>) -> Raster {
         let sphere = mesh.bounding_sphere();
         Raster {
+            order: OnceLock::new(),
             mesh,
             sphere,
             scratch: Mutex::new(Vec::new()),
@@ -74,10 +90,10 @@ impl Raster {
     }
 
     fn prepare<'a>(
-        &self,
+        &'a self,
         camera: &Camera,
         stride: u32,
-        verts: &mut Vertices,
+        verts: &'a mut Vertices,
         bins: &'a mut Vec<Bins>,
         tmp: &mut Vec<Vec<Setup>>,
     ) -> Prepared<'a> {
@@ -90,20 +106,26 @@ impl Raster {
         };
         let frame = Frame::new(camera, z_near);
         let tiling = Tiling::new(camera.width, camera.height);
-        transform_vertices(&frame, &camera.pose, self.mesh.positions(), verts);
+        let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
+        let src = if use_clusters(pixels, self.mesh.num_triangles()) {
+            Source::clusters(self.order.get_or_init(|| Order::new(&self.mesh)))
+        } else {
+            Source::mesh(&self.mesh)
+        };
+        transform_vertices(&frame, &camera.pose, src.positions, verts);
+        let verts = &*verts;
         let view = ChunkView {
             frame: &frame,
             pose: &camera.pose,
-            mesh: &self.mesh,
+            src,
             verts,
             tiling,
             stride,
         };
-        let chunks = self.mesh.num_triangles().div_ceil(TRI_CHUNK);
+        let chunks = src.tris.len().div_ceil(TRI_CHUNK);
         bins.resize_with(chunks, Default::default);
         tmp.resize_with(chunks, Vec::new);
-        self.mesh
-            .triangles()
+        src.tris
             .par_chunks(TRI_CHUNK)
             .zip(bins.par_iter_mut())
             .zip(tmp.par_iter_mut())
@@ -114,15 +136,19 @@ impl Raster {
             frame,
             tiling,
             bins,
+            src,
+            verts,
         }
     }
 }
 
-/// One thread's tile z-buffer, and the resolve's list of covered pixels.
+/// One thread's tile z-buffer (and its coarse form), and the resolve's list of covered
+/// pixels.
 struct TileBuf {
     key: Vec<f64>,
     id: Vec<u32>,
     list: Vec<u16>,
+    coarse: Coarse,
 }
 
 impl TileBuf {
@@ -131,6 +157,7 @@ impl TileBuf {
             key: vec![f64::INFINITY; TILE * TILE + SLACK],
             id: vec![u32::MAX; TILE * TILE + SLACK],
             list: vec![0; TILE * TILE],
+            coarse: Coarse::new(),
         }
     }
 
@@ -152,7 +179,8 @@ impl Prepared<'_> {
         }
     }
 
-    /// Every triangle binned to tile `t`, chunk by chunk.
+    /// Every triangle binned to tile `t`, chunk by chunk, then its deferred clusters, those
+    /// hidden by what is drawn skipped.
     #[inline(always)]
     fn raster_tile<S: Sink>(&self, t: usize, stride: u32, sink: &mut S) {
         let r = self.rect(t);
@@ -162,6 +190,34 @@ impl Prepared<'_> {
             }
             for f in &bin.frags[bin.frag_start[t] as usize..bin.frag_start[t + 1] as usize] {
                 sink.fragment(f.local as usize, f.key, f.index);
+            }
+        }
+        if !self.src.defer {
+            return;
+        }
+        sink.touched([0, TILE - 1, 0, TILE - 1]);
+        let cv = ClusterView {
+            frame: &self.frame,
+            src: self.src,
+            verts: self.verts,
+            stride,
+        };
+        let (u0, v0) = (r.u0 as usize, r.v0 as usize);
+        for bin in self.bins {
+            // In mesh order (the order of memory): sorting them by depth culled no more on
+            // the Dragon, the clusters facing the camera being drawn already.
+            for c in &bin.refs[bin.ref_start[t] as usize..bin.ref_start[t + 1] as usize] {
+                // The cluster's box in the tile, in the tile's pixels.
+                let local = [
+                    (c.u0 as usize).max(u0) - u0,
+                    (c.u1 as usize).min(r.u1 as usize - 1) - u0,
+                    (c.v0 as usize).max(v0) - v0,
+                    (c.v1 as usize).min(r.v1 as usize - 1) - v0,
+                ];
+                if !sink.occluded(local, c.bound as f64) {
+                    draw_cluster(&cv, c.first as usize, &r, sink);
+                    sink.touched(local);
+                }
             }
         }
     }
@@ -179,7 +235,7 @@ impl Prepared<'_> {
 /// covered pixels.
 fn render_tile(p: &Prepared, t: usize, stride: u32, res: &Resolve, buf: &mut TileBuf) -> u64 {
     buf.clear();
-    raster_tile_z(p, t, stride, &mut buf.key, &mut buf.id);
+    raster_tile_z(p, t, stride, &mut buf.key, &mut buf.id, &mut buf.coarse);
     let r = p.rect(t);
     let (u0, u1, v0, v1) = (r.u0 as usize, r.u1 as usize, r.v0 as usize, r.v1 as usize);
     resolve_tile(res, (u0, u1, v0, v1), &buf.key, &buf.id, &mut buf.list)
@@ -189,8 +245,15 @@ crate::simd_dispatch! {
     /// The z-buffer pass over one tile, compiled per SIMD level (integer and f64 operations
     /// only, no FMA contraction: every level gives the same keys and ids). A function of its
     /// own, on slices: given the `Vec`s of a [`TileBuf`], LLVM left its lanes scalar.
-    fn raster_tile_z(p: &Prepared, t: usize, stride: u32, key: &mut [f64], id: &mut [u32]) -> () {
-        p.raster_tile(t, stride, &mut ZSink { key, id })
+    fn raster_tile_z(
+        p: &Prepared,
+        t: usize,
+        stride: u32,
+        key: &mut [f64],
+        id: &mut [u32],
+        coarse: &mut Coarse
+    ) -> () {
+        p.raster_tile(t, stride, &mut ZSink { key, id, coarse })
     }
 }
 

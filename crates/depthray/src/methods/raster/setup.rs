@@ -4,11 +4,11 @@
 use rayon::prelude::*;
 
 use super::clip::clip_triangle;
+use super::cluster::{round_down_f32, ClusterRef, Source, CLUSTER, MAX_DEFER_TILES};
 use super::frame::{round_ne, Frame};
-use super::tile::top_left_bias;
+use super::tile::{raster, top_left_bias, Sink, TileRect};
 use crate::camera::{Pose, Projection};
 use crate::geom::{DVec3, Vec3};
-use crate::mesh::Mesh;
 use crate::simd::prefetch;
 
 /// `x` of a vertex outside some clipping plane: its triangles take the clipped path. (A
@@ -184,6 +184,22 @@ pub struct Setup {
     pub v1: u16,
     /// Triangle index in the mesh.
     pub index: u32,
+    /// The least corner key, rounded down to f32: a fragment's key is the plane's value
+    /// clamped below to this ([`clamp_key`]), so that no fragment is nearer than its
+    /// triangle's nearest corner, which the occlusion culling of [`super::cluster`] relies
+    /// on. (Within rounding the plane never goes below it; a sliver's plane can.)
+    pub kmin: f32,
+}
+
+/// A fragment's key: the plane's value `k`, clamped below to `kmin` (a NaN stays NaN, and
+/// never wins the z-test).
+#[inline(always)]
+pub fn clamp_key(k: f64, kmin: f64) -> f64 {
+    if k < kmin {
+        kmin
+    } else {
+        k
+    }
 }
 
 /// The box of pixel centres `[u0, u1] x [v0, v1]` (inclusive, clamped to the image) of the
@@ -249,6 +265,7 @@ fn setup_shape(
         v0: v0 as u16,
         v1: v1 as u16,
         index,
+        kmin: 0.0,
     };
     Some((s, orient(key, neg)))
 }
@@ -298,6 +315,8 @@ pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
     let b = (ex1 * k2 - k1 * ex2) / det;
     let c = k[0] - a * dx[0] - b * dy[0];
     s.plane = [c, a, b];
+    let lo = |a: f64, b: f64| if b < a { b } else { a };
+    s.kmin = round_down_f32(lo(lo(k[0], k[1]), k[2]));
 }
 
 /// The set-up triangles of one chunk of the mesh, binned: tile `t` rasterizes
@@ -321,10 +340,15 @@ pub struct Bins {
     pub setups: Vec<Setup>,
     pub frag_start: Vec<u32>,
     pub frags: Vec<Fragment>,
+    /// Deferred clusters: tile `t` draws `refs[ref_start[t]..ref_start[t + 1]]` last.
+    pub ref_start: Vec<u32>,
+    pub refs: Vec<ClusterRef>,
     /// Scratch of the counting sort.
     cursor: Vec<u32>,
     /// Fragments in triangle order before the counting sort (`local` holds tile and local).
     tmp_frags: Vec<Fragment>,
+    /// Deferred clusters in triangle order before the counting sort.
+    tmp_refs: Vec<ClusterRef>,
 }
 
 /// A covered pixel centre of a small triangle, found in the setup pass.
@@ -350,8 +374,8 @@ pub const SMALL_CENTRES: i32 = 4;
 /// `TILE * TILE == 1 << TILE_PIXEL_BITS`.
 pub const TILE_PIXEL_BITS: u32 = 10;
 const _: () = assert!(TILE * TILE == 1 << TILE_PIXEL_BITS);
-/// Triangles per block of the box pass (lane arrays, one `u16` mask).
-const BOX_LANES: usize = 16;
+/// Triangles per block of the box pass (lane arrays, one `u16` mask): a cluster.
+pub const BOX_LANES: usize = CLUSTER;
 
 /// Tile side in pixels: a constant power of two, so tile arithmetic is shifts and masks (a
 /// run-time tile size put `div` instructions in the per-pixel resolve). A 32x32 tile's
@@ -377,8 +401,9 @@ impl Tiling {
     }
 }
 
-/// Centre boxes of one block of [`BOX_LANES`] triangles (see [`centre_box`]).
-struct BoxBlock {
+/// Centre boxes of one block of [`BOX_LANES`] triangles (see [`centre_box`]); the masks
+/// have no bit for lanes past the block's length.
+pub struct BoxBlock {
     /// Bit `l`: triangle `l` has a clipped corner (its box is not computed).
     clipped: u16,
     /// Bit `l`: triangle `l` is unclipped and its box holds a pixel centre.
@@ -392,6 +417,26 @@ struct BoxBlock {
     /// The snapped corners, as gathered (`x[c][l]`: corner `c` of triangle `l`).
     x: [[i32; BOX_LANES]; 3],
     y: [[i32; BOX_LANES]; 3],
+    /// The union `[u0, u1, v0, v1]` of the boxes of the `some` lanes (empty when none).
+    rect: [i32; 4],
+}
+
+impl BoxBlock {
+    /// Lane `l`'s setup, corners oriented (`neg`: swapped), plane not yet set.
+    #[inline(always)]
+    fn setup(&self, l: usize, neg: bool, index: u32) -> Setup {
+        Setup {
+            x: orient([self.x[0][l], self.x[1][l], self.x[2][l]], neg),
+            y: orient([self.y[0][l], self.y[1][l], self.y[2][l]], neg),
+            plane: [0.0; 3],
+            u0: self.u0[l] as u16,
+            u1: self.u1[l] as u16,
+            v0: self.v0[l] as u16,
+            v1: self.v1[l] as u16,
+            index,
+            kmin: 0.0,
+        }
+    }
 }
 
 /// The centre boxes of `block`, as lane arrays (vectorised; indices clamped to the last
@@ -399,7 +444,7 @@ struct BoxBlock {
 /// the same per triangle, with the masks kept in the returned struct, stayed scalar and
 /// carried a store-to-load dependency from lane to lane.
 #[inline(always)]
-fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBlock {
+fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES], len: usize) -> BoxBlock {
     const L: usize = BOX_LANES;
     let last = v.len() - 1;
     let mut x = [[0i32; L]; 3];
@@ -419,6 +464,7 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBloc
         v1: [0; L],
         x,
         y,
+        rect: [0; 4],
     };
     let mut clipped = [false; L];
     let mut some = [false; L];
@@ -433,11 +479,23 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES]) -> BoxBloc
             y[0][l].max(y[1][l]).max(y[2][l]),
         );
         // `CLIPPED` is `i32::MIN`, below every snapped coordinate.
-        clipped[l] = xmin == CLIPPED;
-        some[l] = (xmin != CLIPPED) & (u0 <= u1) & (v0 <= v1);
+        let valid = l < len;
+        clipped[l] = valid & (xmin == CLIPPED);
+        some[l] = valid & (xmin != CLIPPED) & (u0 <= u1) & (v0 <= v1);
         small[l] = some[l] & small_box(u0, u1, v0, v1);
         (out.u0[l], out.u1[l], out.v0[l], out.v1[l]) = (u0, u1, v0, v1);
     }
+    // The union of the `some` boxes: `i32` lane minima and maxima (the empty box's bounds
+    // elsewhere), reduced at the end.
+    let mut r = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
+    for (l, &s) in some.iter().enumerate() {
+        let m = -(s as i32);
+        r[0] = r[0].min((out.u0[l] & m) | (i32::MAX & !m));
+        r[1] = r[1].max((out.u1[l] & m) | (i32::MIN & !m));
+        r[2] = r[2].min((out.v0[l] & m) | (i32::MAX & !m));
+        r[3] = r[3].max((out.v1[l] & m) | (i32::MIN & !m));
+    }
+    out.rect = r;
     out.clipped = lane_mask(&clipped);
     out.some = lane_mask(&some);
     out.small = lane_mask(&small);
@@ -460,7 +518,7 @@ fn lane_mask(b: &[bool; BOX_LANES]) -> u16 {
 pub struct ChunkView<'a> {
     pub frame: &'a Frame,
     pub pose: &'a Pose,
-    pub mesh: &'a Mesh,
+    pub src: Source<'a>,
     pub verts: &'a Vertices,
     pub tiling: Tiling,
     pub stride: u32,
@@ -493,12 +551,13 @@ fn setup_chunk_body(
     let ChunkView {
         frame,
         pose,
-        mesh,
+        src,
         verts,
         tiling,
         stride,
     } = *view;
     tmp.clear();
+    bins.tmp_refs.clear();
     let mut frags = FragOut {
         buf: &mut bins.tmp_frags,
         n: 0,
@@ -516,52 +575,40 @@ fn setup_chunk_body(
                     }
                 }
             }
-            let full: [[u32; 3]; BOX_LANES] = match block.try_into() {
-                Ok(b) => b,
-                Err(_) => {
-                    let mut full = [[0u32; 3]; BOX_LANES];
-                    full[..block.len()].copy_from_slice(block);
-                    full
-                }
-            };
-            let bb = box_lanes(frame, v, &full);
-            let valid = if block.len() == BOX_LANES {
-                u16::MAX
-            } else {
-                (1u16 << block.len()) - 1
-            };
+            let full = padded(block);
+            let bb = box_lanes(frame, v, &full, block.len());
             let base = first + bi * BOX_LANES;
+            if bb.clipped == 0 {
+                if bb.some == 0 {
+                    // Every triangle culled: the usual block when triangles are much
+                    // smaller than pixels (256² views of the Dragon).
+                    continue;
+                }
+                if src.defer {
+                    if let Some(c) = deferred(&bb, vkey, &full, base, src.outward) {
+                        bins.tmp_refs.push(c);
+                        continue;
+                    }
+                }
+            }
+            let index = |l: usize| src.index(base + l);
             let keys = |l: usize, neg: bool| orient(full[l].map(|k| vkey[k as usize]), neg);
-            let cover = if bb.some & valid != 0 {
+            let cover = if bb.some != 0 {
                 block_cover(frame, &bb)
             } else {
-                // Every triangle culled: the usual block when triangles are much smaller
-                // than pixels (256² views of the Dragon: the kernel for every block cost
-                // the setup pass a quarter more instructions).
                 BlockCover::NONE
-            };
-            // Lane `l`'s setup, corners oriented, plane not yet set.
-            let setup_of = |l: usize, neg: bool| Setup {
-                x: orient([bb.x[0][l], bb.x[1][l], bb.x[2][l]], neg),
-                y: orient([bb.y[0][l], bb.y[1][l], bb.y[2][l]], neg),
-                plane: [0.0; 3],
-                u0: bb.u0[l] as u16,
-                u1: bb.u1[l] as u16,
-                v0: bb.v0[l] as u16,
-                v1: bb.v1[l] as u16,
-                index: (base + l) as u32,
             };
             // Small and large triangles in separate loops, not a branch per triangle (a fifth
             // of the Dragon's survivors at 1024² are large, in no order).
-            let mut m = cover.any & bb.small & valid;
+            let mut m = cover.any & bb.small;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let neg = (cover.neg >> l) & 1 != 0;
-                let (s, hit) = (setup_of(l, neg), cover.hit[l]);
-                small_fragments(frame, tiling, stride, s, hit, || keys(l, neg), &mut frags);
+                let (s, hit) = (bb.setup(l, neg, index(l)), cover.hit[l]);
+                frags.small(frame, tiling, stride, s, hit, || keys(l, neg));
             }
-            let mut m = bb.some & !bb.small & !cover.flat & valid;
+            let mut m = bb.some & !bb.small & !cover.flat;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
@@ -569,16 +616,15 @@ fn setup_chunk_body(
                     continue;
                 }
                 let neg = (cover.neg >> l) & 1 != 0;
-                let mut s = setup_of(l, neg);
+                let mut s = bb.setup(l, neg, index(l));
                 set_plane(frame, &mut s, keys(l, neg));
                 tmp.push(s);
             }
-            let mut m = bb.clipped & valid;
+            let mut m = bb.clipped;
             while m != 0 {
                 let l = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let index = (base + l) as u32;
-                let corners = full[l].map(|k| to_camera(pose, mesh.positions()[k as usize]));
+                let corners = full[l].map(|k| to_camera(pose, src.positions[k as usize]));
                 let poly = clip_triangle(frame, corners);
                 let mut snapped = [([0i32; 2], 0f64); super::clip::MAX_POLY];
                 for (s, p) in snapped.iter_mut().zip(&poly.p[..poly.len]) {
@@ -587,13 +633,13 @@ fn setup_chunk_body(
                 for i in 1..poly.len.saturating_sub(1) {
                     let (a, b, c) = (snapped[0], snapped[i], snapped[i + 1]);
                     let (xy, key) = ([a.0, b.0, c.0], [a.1, b.1, c.1]);
-                    if let Some((mut s, k)) = setup_shape(frame, xy, key, index, stride) {
+                    if let Some((mut s, k)) = setup_shape(frame, xy, key, index(l), stride) {
                         let b = [s.u0, s.u1, s.v0, s.v1].map(i32::from);
                         if small_box(b[0], b[1], b[2], b[3]) {
                             // The block kernel on one lane (the corners are oriented
                             // already, so it swaps nothing).
                             let hit = block_cover(frame, &BoxBlock::single(&s)).hit[0];
-                            small_fragments(frame, tiling, stride, s, hit, || k, &mut frags);
+                            frags.small(frame, tiling, stride, s, hit, || k);
                         } else {
                             set_plane(frame, &mut s, k);
                             tmp.push(s);
@@ -606,6 +652,145 @@ fn setup_chunk_body(
     let n = frags.n;
     bin_fragments(bins, n, tiling);
     bin_setups(bins, tmp, tiling);
+    bin_refs(bins, tiling);
+}
+
+/// A block of at most [`BOX_LANES`] triangles, padded with copies of `[0, 0, 0]` (lanes
+/// past the block's length, masked off by [`box_lanes`]).
+#[inline(always)]
+fn padded(block: &[[u32; 3]]) -> [[u32; 3]; BOX_LANES] {
+    match block.try_into() {
+        Ok(b) => b,
+        Err(_) => {
+            let mut full = [[0u32; 3]; BOX_LANES];
+            full[..block.len()].copy_from_slice(block);
+            full
+        }
+    }
+}
+
+/// The reference of an unclipped block with a survivor when it is deferred: it faces away
+/// from the camera (most of its projected area) and overlaps at most [`MAX_DEFER_TILES`]
+/// tiles.
+#[inline(always)]
+fn deferred(
+    bb: &BoxBlock,
+    vkey: &[f64],
+    block: &[[u32; 3]; BOX_LANES],
+    first: usize,
+    outward: bool,
+) -> Option<ClusterRef> {
+    let area = projected_area(bb);
+    let back = if outward { area > 0 } else { area < 0 };
+    let [u0, u1, v0, v1] = bb.rect;
+    let tb = TILE.trailing_zeros();
+    let tiles = ((u1 >> tb) - (u0 >> tb) + 1) * ((v1 >> tb) - (v0 >> tb) + 1);
+    (back && tiles <= MAX_DEFER_TILES).then(|| ClusterRef {
+        bound: key_bound(vkey, block, bb.some),
+        first: first as u32,
+        u0: u0 as u16,
+        u1: u1 as u16,
+        v0: v0 as u16,
+        v1: v1 as u16,
+    })
+}
+
+/// [`ClusterRef::bound`] of a block: its `some` lanes' least corner key, rounded down.
+#[inline(always)]
+fn key_bound(vkey: &[f64], block: &[[u32; 3]; BOX_LANES], some: u16) -> f32 {
+    let lo = |a: f64, b: f64| if b < a { b } else { a };
+    let mut m = [f64::INFINITY; BOX_LANES];
+    for (l, t) in block.iter().enumerate() {
+        let k = t.map(|c| vkey[c as usize]);
+        m[l] = if (some >> l) & 1 != 0 {
+            lo(lo(k[0], k[1]), k[2])
+        } else {
+            f64::INFINITY
+        };
+    }
+    round_down_f32(m.iter().fold(f64::INFINITY, |a, &k| lo(a, k)))
+}
+
+/// The sum of the doubled signed areas of the block's `some` lanes (exact: see
+/// [`block_cover`]).
+#[inline(always)]
+fn projected_area(bb: &BoxBlock) -> i64 {
+    let wide = |a: i32, b: i32| a as i64 * b as i64;
+    let mut sum = 0i64;
+    for l in 0..BOX_LANES {
+        let (x, y) = ([0, 1, 2].map(|c| bb.x[c][l]), [0, 1, 2].map(|c| bb.y[c][l]));
+        let d = |p: [i32; 3], a: usize, b: usize| p[b].wrapping_sub(p[a]);
+        let area2 = wide(d(x, 0, 1), d(y, 0, 2)).wrapping_sub(wide(d(y, 0, 1), d(x, 0, 2)));
+        sum = sum.wrapping_add(if (bb.some >> l) & 1 != 0 { area2 } else { 0 });
+    }
+    sum
+}
+
+/// What drawing a deferred cluster in a tile needs besides the tile.
+pub struct ClusterView<'a> {
+    pub frame: &'a Frame,
+    pub src: Source<'a>,
+    pub verts: &'a Vertices,
+    pub stride: u32,
+}
+
+/// The deferred cluster whose first triangle is `first`, set up in tile `r` and drawn into
+/// `sink`: its small triangles whose box is in this tile as fragments, its large ones over
+/// the tile, exactly as the setup pass and the tile pass would have (same setups, same keys).
+#[inline(always)]
+pub fn draw_cluster<S: Sink>(cv: &ClusterView, first: usize, r: &TileRect, sink: &mut S) {
+    let ClusterView {
+        frame,
+        src,
+        verts,
+        stride,
+    } = *cv;
+    let end = (first + BOX_LANES).min(src.tris.len());
+    let full = padded(&src.tris[first..end]);
+    let bb = box_lanes(frame, &verts.xy, &full, end - first);
+    debug_assert!(bb.clipped == 0);
+    let cover = block_cover(frame, &bb);
+    let index = |l: usize| src.index(first + l);
+    let keys = |l: usize, neg: bool| orient(full[l].map(|k| verts.key[k as usize]), neg);
+    let tl = TILE as i32;
+    let (tu, tv) = (r.u0 as i32, r.v0 as i32);
+    let mut m = cover.any & bb.small;
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        // A small box lies in one tile: the one of its first centre.
+        if (bb.u0[l] & !(tl - 1)) != tu || (bb.v0[l] & !(tl - 1)) != tv {
+            continue;
+        }
+        let neg = (cover.neg >> l) & 1 != 0;
+        let s = bb.setup(l, neg, index(l));
+        small_fragments(
+            frame,
+            stride,
+            s,
+            cover.hit[l],
+            || keys(l, neg),
+            |local, key| sink.fragment(local as usize, key, s.index),
+        );
+    }
+    let mut m = bb.some & !bb.small & !cover.flat;
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let (u0, u1, v0, v1) = (bb.u0[l], bb.u1[l], bb.v0[l], bb.v1[l]);
+        if (u1 as i64) < r.u0
+            || (u0 as i64) >= r.u1
+            || (v1 as i64) < r.v0
+            || (v0 as i64) >= r.v1
+            || no_sampled_row(v0, v1, stride)
+        {
+            continue;
+        }
+        let neg = (cover.neg >> l) & 1 != 0;
+        let mut s = bb.setup(l, neg, index(l));
+        set_plane(frame, &mut s, keys(l, neg));
+        raster(frame, &s, r, stride, sink);
+    }
 }
 
 /// The fragments of one chunk: `buf[..n]`. The buffer only grows (it is kept from view to
@@ -616,13 +801,32 @@ struct FragOut<'a> {
 }
 
 impl FragOut<'_> {
-    /// Room for `extra` more stores.
+    /// The fragments of a small triangle (see [`small_fragments`]), stored with their tile.
     #[inline(always)]
-    fn reserve(&mut self, extra: usize) {
-        if self.n + extra > self.buf.len() {
-            let len = (self.buf.len() * 2).max(self.n + extra).max(1024);
+    fn small(
+        &mut self,
+        frame: &Frame,
+        tiling: Tiling,
+        stride: u32,
+        s: Setup,
+        hit: u8,
+        keys: impl FnOnce() -> [f64; 3],
+    ) {
+        let tl = TILE as u32;
+        let tile = (s.v0 as u32 / tl) * tiling.tiles_x as u32 + s.u0 as u32 / tl;
+        if self.n + 8 > self.buf.len() {
+            let len = (self.buf.len() * 2).max(self.n + 8).max(1024);
             self.buf.resize(len, Fragment::ZERO);
         }
+        let (buf, n) = (&mut self.buf, &mut self.n);
+        small_fragments(frame, stride, s, hit, keys, |local, key| {
+            buf[*n] = Fragment {
+                key,
+                index: s.index,
+                local: (tile << TILE_PIXEL_BITS) | local,
+            };
+            *n += 1;
+        });
     }
 }
 
@@ -675,6 +879,7 @@ impl BoxBlock {
             v1: lane(s.v1 as i32),
             x: s.x.map(lane),
             y: s.y.map(lane),
+            rect: [s.u0, s.u1, s.v0, s.v1].map(i32::from),
         }
     }
 }
@@ -768,20 +973,17 @@ fn block_cover(frame: &Frame, bb: &BoxBlock) -> BlockCover {
 
 /// The fragments of a small triangle `s` (box of at most [`SMALL_CENTRES`] centres in one
 /// tile, corners oriented, depth plane not yet set) whose candidates `hit` are covered (from
-/// [`block_cover`]); `keys()` gives its keys in corner order, loaded only here (most small
-/// survivors cover no centre and never get this far).
+/// [`block_cover`]), as `emit(pixel in the tile, key)`; `keys()` gives its keys in corner
+/// order, loaded only here (most small survivors cover no centre and never get this far).
 #[inline(always)]
 fn small_fragments(
     frame: &Frame,
-    tiling: Tiling,
     stride: u32,
     mut s: Setup,
     hit: u8,
     keys: impl FnOnce() -> [f64; 3],
-    frags: &mut FragOut,
+    mut emit: impl FnMut(u32, f64),
 ) {
-    let tl = TILE as u16;
-    let (tx, ty) = (s.u0 / tl, s.v0 / tl);
     let mut hit = hit as u32;
     if stride > 1 {
         for (j, &dv) in DV.iter().enumerate() {
@@ -799,20 +1001,18 @@ fn small_fragments(
         return;
     }
     set_plane(frame, &mut s, keys());
-    let tile = ty as u32 * tiling.tiles_x as u32 + tx as u32;
     let [c, a, b] = s.plane;
-    let local0 = (s.v0 as u32 % TILE as u32) * TILE as u32 + s.u0 as u32 % TILE as u32;
-    frags.reserve(4);
+    let kmin = s.kmin as f64;
+    let tl = TILE as u32;
+    let local0 = (s.v0 as u32 % tl) * tl + s.u0 as u32 % tl;
     while hit != 0 {
         let j = hit.trailing_zeros() as usize;
         hit &= hit - 1;
         let row_key = c + b * DV[j] as f64;
-        frags.buf[frags.n] = Fragment {
-            key: row_key + a * DU[j] as f64,
-            index: s.index,
-            local: (tile << TILE_PIXEL_BITS) | (local0 + DV[j] as u32 * TILE as u32 + DU[j] as u32),
-        };
-        frags.n += 1;
+        emit(
+            local0 + DV[j] as u32 * tl + DU[j] as u32,
+            clamp_key(row_key + a * DU[j] as f64, kmin),
+        );
     }
 }
 
@@ -860,43 +1060,64 @@ fn starts_and_cursor(start: &mut [u32], cursor: &mut Vec<u32>) {
 /// two sorts, Dragon 1024²): the setup pass got slower, 19.7–20.2 → 21.3–21.8 ms at one
 /// thread.
 fn bin_setups(bins: &mut Bins, tmp: &[Setup], tiling: Tiling) {
+    let box_of = |s: &Setup| [s.u0, s.u1, s.v0, s.v1];
+    bin_boxes(
+        &mut bins.start,
+        &mut bins.setups,
+        &mut bins.cursor,
+        tmp,
+        tiling,
+        box_of,
+    );
+}
+
+/// The deferred clusters of `bins.tmp_refs` by tile (counting sort), copied into every tile
+/// they overlap.
+fn bin_refs(bins: &mut Bins, tiling: Tiling) {
+    let box_of = |c: &ClusterRef| [c.u0, c.u1, c.v0, c.v1];
+    let (start, out, cursor) = (&mut bins.ref_start, &mut bins.refs, &mut bins.cursor);
+    bin_boxes(start, out, cursor, &bins.tmp_refs, tiling, box_of);
+}
+
+/// Counting sort of `items` into `out` by the tiles that their boxes of pixel centres
+/// (`[u0, u1, v0, v1]`, inclusive) overlap: tile `t` gets `out[start[t]..start[t + 1]]`.
+fn bin_boxes<T: Copy>(
+    start: &mut Vec<u32>,
+    out: &mut Vec<T>,
+    cursor: &mut Vec<u32>,
+    items: &[T],
+    tiling: Tiling,
+    box_of: impl Fn(&T) -> [u16; 4],
+) {
     let n = tiling.count();
     let tl = TILE;
-    let start = &mut bins.start;
     start.clear();
     start.resize(n + 1, 0);
-    // Tiles `[tx0, tx1] x [ty0, ty1]` of a setup; most have one.
-    let tiles = |s: &Setup| {
-        (
-            s.u0 as usize / tl,
-            s.u1 as usize / tl,
-            s.v0 as usize / tl,
-            s.v1 as usize / tl,
-        )
-    };
-    for s in tmp {
-        let (tx0, tx1, ty0, ty1) = tiles(s);
+    // Tiles `[tx0, tx1] x [ty0, ty1]` of an item; most have one.
+    let tiles = |s: &T| box_of(s).map(|c| c as usize / tl);
+    for s in items {
+        let [tx0, tx1, ty0, ty1] = tiles(s);
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
                 start[ty * tiling.tiles_x + tx + 1] += 1;
             }
         }
     }
-    starts_and_cursor(start, &mut bins.cursor);
+    starts_and_cursor(start, cursor);
     let total = start[n] as usize;
     // Grow-only (kept from view to view): every slot read is overwritten below.
-    if let Some(first) = tmp.first() {
-        if bins.setups.len() < total {
-            bins.setups.resize(total, *first);
+    if let Some(first) = items.first() {
+        if out.len() < total {
+            out.resize(total, *first);
         }
     }
-    for s in tmp {
-        let (tx0, tx1, ty0, ty1) = tiles(s);
+    for s in items {
+        let [tx0, tx1, ty0, ty1] = tiles(s);
         for ty in ty0..=ty1 {
             for tx in tx0..=tx1 {
                 let t = ty * tiling.tiles_x + tx;
-                bins.setups[bins.cursor[t] as usize] = *s;
-                bins.cursor[t] += 1;
+                out[cursor[t] as usize] = *s;
+                cursor[t] += 1;
             }
         }
     }

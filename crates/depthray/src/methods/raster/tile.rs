@@ -14,7 +14,7 @@
 //! Implemented as a bias of -1 on the other edges: covered iff `E + bias >= 0` for all three.
 
 use super::frame::Frame;
-use super::setup::{Setup, TILE};
+use super::setup::{clamp_key, Setup, TILE};
 
 /// Pixels per step of [`raster`]: one row segment, as lane arrays.
 pub const LANES: usize = 8;
@@ -55,6 +55,57 @@ pub trait Sink {
     /// Pixels `local + l` for the lanes `l` with `cover[l] >= 0` (all in one tile row) are
     /// covered by triangle `index` with keys `key[l]`. Lanes without cover may lie past the row.
     fn span(&mut self, local: usize, cover: &[i32; LANES], key: &[f64; LANES], index: u32);
+    /// Whether no fragment with a key of at least `bound` can win a pixel of the tile's box
+    /// `[u0, u1] x [v0, v1]` (inclusive, local): every key there is below `bound`. A sink
+    /// without depth says no.
+    fn occluded(&mut self, _rect: [usize; 4], _bound: f64) -> bool {
+        false
+    }
+    /// Fragments were written in the box (inclusive, local) since the last call.
+    fn touched(&mut self, _rect: [usize; 4]) {}
+}
+
+/// Side in pixels of a cell of [`ZSink`]'s coarse z-buffer.
+const CELL: usize = 4;
+/// Cells of a tile's side.
+const CELLS: usize = TILE / CELL;
+
+/// The coarse z-buffer of a tile: the largest key of every [`CELL`]-pixel square cell, kept
+/// lazily (a cell is recomputed from the keys when a test needs it after fragments were
+/// written into it).
+pub struct Coarse {
+    max: [f64; CELLS * CELLS],
+    /// Bit `cy * CELLS + cx`: cell `(cx, cy)` may be out of date.
+    dirty: u64,
+}
+const _: () = assert!(CELLS * CELLS <= 64);
+
+impl Coarse {
+    pub fn new() -> Coarse {
+        Coarse {
+            max: [f64::INFINITY; CELLS * CELLS],
+            dirty: 0,
+        }
+    }
+
+    /// Every cell out of date (a new tile, or fragments written anywhere).
+    pub fn reset(&mut self) {
+        self.dirty = u64::MAX;
+    }
+
+    /// The bits of the cells that overlap the box (inclusive, local pixels).
+    #[inline(always)]
+    fn cells([u0, u1, v0, v1]: [usize; 4]) -> u64 {
+        let (cx0, cx1) = (u0 / CELL, u1 / CELL);
+        let row = ((1u64 << (cx1 - cx0 + 1)) - 1) << cx0;
+        (v0 / CELL..=v1 / CELL).fold(0, |m, cy| m | row << (cy * CELLS))
+    }
+}
+
+impl Default for Coarse {
+    fn default() -> Coarse {
+        Coarse::new()
+    }
 }
 
 /// The z-buffer of one tile: nearest key, ties to the lower triangle index (the shared tie
@@ -62,6 +113,7 @@ pub trait Sink {
 pub struct ZSink<'a> {
     pub key: &'a mut [f64],
     pub id: &'a mut [u32],
+    pub coarse: &'a mut Coarse,
 }
 
 impl Sink for ZSink<'_> {
@@ -94,6 +146,44 @@ impl Sink for ZSink<'_> {
             k[l] = f64::from_bits((key[l].to_bits() & w) | (k[l].to_bits() & !w));
             i[l] = (index & w as u32) | (i[l] & !(w as u32));
         }
+    }
+
+    #[inline(always)]
+    fn occluded(&mut self, rect: [usize; 4], bound: f64) -> bool {
+        // The largest key of the cells over the box (a superset of its pixels: conservative;
+        // an empty pixel holds `inf`, no NaN is ever stored), out-of-date cells recomputed.
+        let want = Coarse::cells(rect);
+        let c = &mut *self.coarse;
+        let mut stale = want & c.dirty;
+        c.dirty &= !want;
+        while stale != 0 {
+            let i = stale.trailing_zeros() as usize;
+            stale &= stale - 1;
+            let (x0, y0) = ((i % CELLS) * CELL, (i / CELLS) * CELL);
+            let mut m = [f64::NEG_INFINITY; CELL];
+            for y in y0..y0 + CELL {
+                let k: &[f64; CELL] = self.key[y * TILE + x0..][..CELL].try_into().unwrap();
+                for l in 0..CELL {
+                    m[l] = if k[l] > m[l] { k[l] } else { m[l] };
+                }
+            }
+            c.max[i] = m
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &k| if k > a { k } else { a });
+        }
+        let mut bits = want;
+        let mut top = f64::NEG_INFINITY;
+        while bits != 0 {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            top = if c.max[i] > top { c.max[i] } else { top };
+        }
+        bound > top
+    }
+
+    #[inline(always)]
+    fn touched(&mut self, rect: [usize; 4]) {
+        self.coarse.dirty |= Coarse::cells(rect);
     }
 }
 
@@ -174,6 +264,7 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
         step_v[k] = dx * one * st;
     }
     let [c, a, b] = s.plane;
+    let kmin = s.kmin as f64;
     let (su0, sv0) = (s.u0 as i64, s.v0 as i64);
     // Lane l's pixel steps from the box's first centre, exact small integers in f64 (one
     // conversion; a conversion per lane is scalar without AVX-512 DQ).
@@ -198,7 +289,7 @@ pub fn raster<S: Sink>(frame: &Frame, s: &Setup, r: &TileRect, stride: u32, sink
             for l in 0..L {
                 let valid = -(((l as i64) < n) as i64);
                 cover[l] = ((e[0][l] | e[1][l] | e[2][l] | !valid) >> 32) as i32;
-                key[l] = row_key + a * du[l];
+                key[l] = clamp_key(row_key + a * du[l], kmin);
             }
             // Always: skipping empty segments measured no faster (Bunny 1024²).
             sink.span(row + (u - r.u0) as usize, &cover, &key, s.index);
@@ -269,6 +360,7 @@ fn raster_pairs<S: Sink>(
         *m = -((((l % L) as i32) < n) as i32);
     }
     let [c, a, b] = s.plane;
+    let kmin = s.kmin as f64;
     let (su0, sv0) = (s.u0 as i64, s.v0 as i64);
     let du0 = (ua - su0) as f64;
     let mut key_u = [0.0f64; L];
@@ -288,13 +380,13 @@ fn raster_pairs<S: Sink>(
         let row_key = c + b * (v - sv0) as f64;
         let mut key = [0.0f64; L];
         for l in 0..L {
-            key[l] = row_key + key_u[l];
+            key[l] = clamp_key(row_key + key_u[l], kmin);
         }
         sink.span(local, c0.try_into().unwrap(), &key, s.index);
         if second {
             let row_key = c + b * (v + st - sv0) as f64;
             for l in 0..L {
-                key[l] = row_key + key_u[l];
+                key[l] = clamp_key(row_key + key_u[l], kmin);
             }
             sink.span(
                 local + st as usize * TILE,
