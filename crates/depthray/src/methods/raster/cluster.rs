@@ -272,6 +272,14 @@ mod tests {
             assert_eq!(t.map(|k| o.positions[k as usize]), want);
         }
         assert!(o.positions.len() <= mesh.positions().len());
+        assert!(o.outward);
+        let inward: Vec<[u32; 3]> = mesh
+            .triangles()
+            .iter()
+            .map(|t| [t[0], t[2], t[1]])
+            .collect();
+        let inward = Mesh::new(mesh.positions().to_vec(), inward).unwrap();
+        assert!(!Order::new(&inward).outward);
     }
 
     #[test]

@@ -93,6 +93,7 @@ impl Raster {
         &'a self,
         camera: &Camera,
         stride: u32,
+        clusters: bool,
         verts: &'a mut Vertices,
         bins: &'a mut Vec<Bins>,
         tmp: &mut Vec<Vec<Setup>>,
@@ -106,8 +107,7 @@ impl Raster {
         };
         let frame = Frame::new(camera, z_near);
         let tiling = Tiling::new(camera.width, camera.height);
-        let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
-        let src = if use_clusters(pixels, self.mesh.num_triangles()) {
+        let src = if clusters {
             Source::clusters(self.order.get_or_init(|| Order::new(&self.mesh)))
         } else {
             Source::mesh(&self.mesh)
@@ -278,10 +278,23 @@ impl Renderer for Raster {
 
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
         let stride = opts.row_stride.max(1);
+        let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
+        self.render_with(
+            camera,
+            opts,
+            use_clusters(pixels, self.mesh.num_triangles()),
+        )
+    }
+}
+
+impl Raster {
+    /// [`Renderer::render`], in cluster order or not (the image is the same).
+    fn render_with(&self, camera: &Camera, opts: &RenderOptions, clusters: bool) -> Rendered {
+        let stride = opts.row_stride.max(1);
         let t0 = Instant::now();
         let mut sc = self.take_scratch();
         let Scratch { verts, bins, tmp } = &mut sc;
-        let p = self.prepare(camera, stride, verts, bins, tmp);
+        let p = self.prepare(camera, stride, clusters, verts, bins, tmp);
         let rays = &camera.ray_grid();
         let prepare_s = t0.elapsed().as_secs_f64();
 
@@ -343,7 +356,16 @@ impl Renderer for Raster {
 pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
     let r = Raster::new(mesh.clone());
     let mut sc = Scratch::default();
-    let p = r.prepare(camera, 1, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
+    let pixels = camera.width as u64 * camera.height as u64;
+    let clusters = use_clusters(pixels, mesh.num_triangles());
+    let p = r.prepare(
+        camera,
+        1,
+        clusters,
+        &mut sc.verts,
+        &mut sc.bins,
+        &mut sc.tmp,
+    );
     let tt = TILE * TILE;
     let mut count = vec![0u32; p.tiling.count() * tt];
     count
@@ -352,4 +374,196 @@ pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
         .for_each(|(t, count)| p.raster_tile(t, 1, &mut CountSink { count }));
     let (w, h) = (camera.width as usize, camera.height as usize);
     (0..w * h).map(|i| count[p.slot(i % w, i / w)]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tile::LANES;
+    use super::*;
+    use crate::camera::Pose;
+    use crate::camera::Projection;
+    use crate::geom::DVec3;
+    use crate::image::DepthKind;
+    use crate::test_util::{
+        cameras_inside, icosphere, look, perturbed_icosphere, shared_meshes_dir,
+    };
+    use crate::views::ViewPreset;
+
+    /// `m` with every triangle's winding reversed (inward, negative signed volume).
+    fn flipped(m: &Mesh) -> Mesh {
+        let tris = m.triangles().iter().map(|t| [t[0], t[2], t[1]]).collect();
+        Mesh::new(m.positions().to_vec(), tris).unwrap()
+    }
+
+    /// `a` and `b` in one mesh, `b`'s vertices moved by `offset`.
+    fn union(a: &Mesh, b: &Mesh, offset: [f32; 3]) -> Mesh {
+        let n = a.positions().len() as u32;
+        let mut pos = a.positions().to_vec();
+        pos.extend(
+            b.positions()
+                .iter()
+                .map(|p| [0, 1, 2].map(|i| p[i] + offset[i])),
+        );
+        let mut tris = a.triangles().to_vec();
+        tris.extend(b.triangles().iter().map(|t| t.map(|k| k + n)));
+        Mesh::new(pos, tris).unwrap()
+    }
+
+    fn meshes() -> Vec<(&'static str, Arc<Mesh>)> {
+        let sphere = icosphere(5, 1.0);
+        let mut out = vec![
+            ("icosphere", Arc::new(sphere.clone())),
+            ("inward icosphere", Arc::new(flipped(&sphere))),
+            ("perturbed", Arc::new(perturbed_icosphere(5, 1.0, 0.05))),
+            // One sphere behind the other, as seen from +z: the far one's clusters are hidden.
+            (
+                "two spheres",
+                Arc::new(union(&sphere, &icosphere(4, 0.5), [0.1, 0.0, -2.0])),
+            ),
+        ];
+        if let Some(dir) = shared_meshes_dir() {
+            if let Ok(l) = crate::io::load(&dir.join("bun_zipper.ply")) {
+                out.push(("bunny", Arc::new(l.mesh)));
+            }
+        }
+        out
+    }
+
+    fn cameras(mesh: &Mesh) -> Vec<(String, Camera, u32)> {
+        let mut out = Vec::new();
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            for (k, v) in ViewPreset::Fibonacci(3)
+                .cameras(mesh, 300, 200, projection, 40.0)
+                .unwrap()
+                .into_iter()
+                .enumerate()
+            {
+                out.push((format!("{projection:?} {k}"), v.camera, 1));
+            }
+        }
+        let front = look([0.0, 0.0, 4.0], [0.0, 0.0, 0.0]);
+        let cam = Camera::perspective_fov(512, 512, 40.0, front).unwrap();
+        out.push(("front 512".into(), cam, 1));
+        out.push(("front 512 stride 3".into(), cam, 3));
+        for (k, cam) in cameras_inside(160, 120, 100.0)
+            .into_iter()
+            .take(2)
+            .enumerate()
+        {
+            out.push((format!("inside {k}"), cam, 1));
+        }
+        out
+    }
+
+    /// Deferring clusters and skipping the hidden ones changes no bit of any image: every
+    /// mesh and camera (orthographic, perspective, clipped by the near plane from inside,
+    /// sampled rows) rendered in cluster order against the mesh's own order.
+    #[test]
+    fn clusters_change_no_pixel() {
+        for (name, mesh) in meshes() {
+            let r = Raster::new(mesh.clone());
+            for (view, cam, stride) in cameras(&mesh) {
+                let opts = RenderOptions {
+                    depth: DepthKind::Distance,
+                    row_stride: stride,
+                    ..Default::default()
+                };
+                let a = r.render_with(&cam, &opts, false).image;
+                let b = r.render_with(&cam, &opts, true).image;
+                assert_eq!(a.triangle_id, b.triangle_id, "{name}, {view}: ids");
+                let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a.depth), bits(&b.depth), "{name}, {view}: depths");
+                let inside = view.starts_with("inside"); // the Bunny is not around the origin
+                assert!(
+                    inside || a.triangle_id.iter().any(|&i| i >= 0),
+                    "{name}, {view}: empty"
+                );
+            }
+        }
+    }
+
+    /// A sink that counts the deferred clusters skipped as hidden.
+    struct Culled<'a> {
+        z: ZSink<'a>,
+        tested: usize,
+        hidden: usize,
+    }
+
+    impl Sink for Culled<'_> {
+        fn fragment(&mut self, local: usize, key: f64, index: u32) {
+            self.z.fragment(local, key, index)
+        }
+        fn span(&mut self, local: usize, cover: &[i32; LANES], key: &[f64; LANES], index: u32) {
+            self.z.span(local, cover, key, index)
+        }
+        fn occluded(&mut self, rect: [usize; 4], bound: f64) -> bool {
+            let hidden = self.z.occluded(rect, bound);
+            self.tested += 1;
+            self.hidden += hidden as usize;
+            hidden
+        }
+        fn touched(&mut self, rect: [usize; 4]) {
+            self.z.touched(rect)
+        }
+    }
+
+    /// (deferred clusters tested, skipped) over every tile of a view in cluster order.
+    fn culling(mesh: &Arc<Mesh>, cam: &Camera) -> (usize, usize) {
+        let r = Raster::new(mesh.clone());
+        let mut sc = Scratch::default();
+        let p = r.prepare(cam, 1, true, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
+        let mut buf = TileBuf::new();
+        let (mut tested, mut hidden) = (0, 0);
+        for t in 0..p.tiling.count() {
+            buf.clear();
+            let z = ZSink {
+                key: &mut buf.key,
+                id: &mut buf.id,
+                coarse: &mut buf.coarse,
+            };
+            let mut sink = Culled {
+                z,
+                tested: 0,
+                hidden: 0,
+            };
+            p.raster_tile(t, 1, &mut sink);
+            tested += sink.tested;
+            hidden += sink.hidden;
+        }
+        (tested, hidden)
+    }
+
+    /// The culling does its work: a sphere seen from outside defers the clusters of its far
+    /// half (whichever way its triangles wind) and skips most of them. (Clusters facing the
+    /// camera are never deferred: a hidden sphere's near half is drawn.)
+    #[test]
+    fn hidden_clusters_are_skipped() {
+        let cam = Camera::perspective_fov(512, 512, 40.0, look([0.0, 0.0, 4.0], [0.0; 3])).unwrap();
+        let sphere = icosphere(5, 1.0);
+        for m in [sphere.clone(), flipped(&sphere)] {
+            let (tested, hidden) = culling(&Arc::new(m), &cam);
+            // 20480 triangles, 1280 clusters: about half face away.
+            assert!(tested > 400, "{tested} tested");
+            // Most; not those at the rim (~8 px clusters of a 300 px disc).
+            assert!(
+                hidden as f64 > 0.6 * tested as f64,
+                "{hidden} of {tested} skipped"
+            );
+        }
+        // A small sphere behind the big one: the far halves of both are deferred, and all
+        // but the clusters at the big sphere's rim are hidden.
+        let both = Arc::new(union(&sphere, &icosphere(4, 0.5), [0.0, 0.0, -2.0]));
+        let far = Pose::look_at(
+            DVec3::new(0.1, 0.0, 6.0),
+            DVec3::new(0.0, 0.0, -2.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        );
+        let cam = Camera::perspective_fov(512, 512, 40.0, far.unwrap()).unwrap();
+        let (tested, hidden) = culling(&both, &cam);
+        assert!(tested > 500, "{tested} tested");
+        assert!(
+            hidden as f64 > 0.8 * tested as f64,
+            "{hidden} of {tested} skipped"
+        );
+    }
 }
