@@ -178,6 +178,17 @@ fn main() {
         depthray::simd::level().name()
     );
     let raster = Scene::new(mesh.clone(), Method::Raster).unwrap();
+    // What the first view with clusters pays once (best of 3).
+    let order_ms = (0..3)
+        .map(|_| {
+            let t = Instant::now();
+            let o = depthray::methods::raster::cluster::Order::new(&mesh);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            drop(o);
+            ms
+        })
+        .fold(f64::INFINITY, f64::min);
+    println!("cluster order (once per mesh, first view with clusters): {order_ms:.1} ms");
     let bvh = with_bvh.then(|| Scene::new(mesh.clone(), Method::Bvh).unwrap());
 
     // `--views 0`: only the big view.

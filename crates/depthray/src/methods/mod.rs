@@ -188,7 +188,7 @@ impl Scene {
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh.clone())),
             Method::EnhancedFast => Box::new(enhanced_fast::EnhancedFast::new(mesh.clone())),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh.clone())),
-            Method::Raster => Box::new(raster::Raster::new(mesh.clone())),
+            Method::Raster => Box::new(raster::Raster::for_plan(mesh.clone(), plan)),
             Method::Bvh => Box::new(bvh::BvhMethod::new(mesh.clone())),
         };
         Ok(Scene {

@@ -2,20 +2,30 @@
 //! of [`CLUSTER`] consecutive triangles, so that a cluster hidden behind what a tile has
 //! already drawn is skipped before any of its triangles is set up (occlusion culling).
 //!
-//! Order (once per mesh, [`Order::new`]): triangles sorted by the Morton code of their
-//! centroids (10 bits an axis over the mesh's bounding cube; ties in mesh order), vertices
-//! renumbered by first use. Scanned meshes come in slice order (a run of 16 of the Dragon's
-//! triangles spans ~370 px of a 1024² view and 5 rows); in Morton order a cluster of 16 spans
-//! ~7x7 px.
+//! When: for views with at least as many pixel centres as the mesh has triangles
+//! (`render::use_clusters`; the Dragon's 871k triangles at 1024², not at 256²). Below, a
+//! cluster covers a few centres, and deferring it costs about what skipping it saves.
 //!
-//! Per view, the setup pass finds each cluster's box of pixel centres and the lowest depth
-//! key of its triangles that hold a centre ([`ClusterRef`]); an unclipped cluster whose box
-//! overlaps at most [`MAX_DEFER_TILES`] tiles is *deferred*: binned to those tiles as one
-//! 16-byte reference instead of being set up. Each tile rasterizes what was set up for it,
-//! then its deferred clusters front to back (ascending bound); a cluster whose bound is
-//! above every key already in its box of the tile's z-buffer cannot win a pixel there and is
-//! skipped ([`super::tile::Sink::occluded`]); the others are set up in the tile and drawn
-//! at once (no fragments written, sorted and read back).
+//! Order (once per mesh, [`Order::new`]; made with the scene when its plan's views use it,
+//! else by the first view that does): triangles sorted by the Morton code of their centroids
+//! (10 bits an axis over the vertices' bounding cube; ties in mesh order), vertices renumbered
+//! by first use. Scanned meshes come in slice order (a run of 16 of the Dragon's triangles
+//! spans ~370 px of a 1024² view and 5 rows); in Morton order a cluster spans ~7x7 px. The
+//! Dragon's order takes ~30 ms at two threads (~50 at one), and costs a copy of the mesh
+//! (16 bytes a triangle, 12 a vertex: ~19 MB).
+//!
+//! Per view, the setup pass computes every block's centre boxes as before. An unclipped
+//! cluster with a survivor that faces away from the camera (the sum of its triangles' signed
+//! areas on screen, by [`Order::outward`]) and whose box overlaps at most
+//! [`MAX_DEFER_TILES`] tiles is *deferred*: binned to those tiles as a 16-byte
+//! [`ClusterRef`] (its box and the least key of its survivors' corners) instead of being set
+//! up. Each tile rasterizes what was set up for it, the clusters facing the camera among it,
+//! then its deferred clusters; one whose bound is above every key already in its box cannot
+//! win a pixel there and is skipped ([`super::tile::Sink::occluded`], against a coarse
+//! z-buffer of 4x4-pixel cells kept lazily); the others are set up in the tile and drawn at
+//! once. On a closed surface the clusters facing away are behind those facing the camera:
+//! on the Dragon at 1024² about half the clusters are deferred (41–42k cluster-tile pairs a
+//! view) and 80–91% of the pairs are skipped (`front` and the four `fibonacci:4` views).
 //!
 //! Exact: culling never changes the image. A fragment's key is the depth plane's value
 //! clamped below to its triangle's least corner key rounded down to f32 (see
@@ -24,11 +34,21 @@
 //! a key of at least its bound; a skipped cluster's bound is strictly above every key in its
 //! box at the test, keys there only decrease later, and a fragment with a greater key loses
 //! whatever its index. Which clusters are deferred, and in what order tiles draw them, does
-//! not matter either: the z-test is a minimum over (key, index) pairs.
+//! not matter either: the z-test is a minimum over (key, index) pairs. A mesh wound
+//! inconsistently, or open, only culls less.
 //!
-//! Measured on the Dragon at 1024² (shared meshes, `raster_stats`, see `mod.rs`): against the
-//! final depth image, 55% of its 16-triangle clusters are hidden; a cluster overlaps 1.6
-//! tiles on average.
+//! Dead ends, measured (Dragon 1024², `raster_stats`; one thread unless said):
+//! - every cluster deferred, those facing the camera too, drawn front to back: 52% of the
+//!   cluster-tile pairs skipped, but a drawn cluster pays its box pass twice and a cluster
+//!   overlaps 1.5 tiles, so as many box passes ran as before and the render got slower
+//!   (38–40 against 35 ms); deferring only the clusters facing away is what pays;
+//! - deferred clusters drawn sorted by bound rather than in memory order: no more culling
+//!   (those facing the camera are drawn already), and a sort;
+//! - the occlusion test over the box's pixels (masked 8-lane rows) rather than 4x4 cells:
+//!   ~30M instructions a view, more than it saved;
+//! - vertices ordered by their own Morton code (36.1 against 34.7 ms with first use) or
+//!   triangles ordered by their least corner in that order (35.7 against 33.3 ms);
+//! - no vertex renumbering (the mesh's vertex order): 36.3 against 33.5 ms.
 
 use rayon::prelude::*;
 

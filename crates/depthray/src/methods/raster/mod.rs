@@ -17,7 +17,9 @@
 //!    orientation and the covered centres of the small ones (box of at most 4 centres in one
 //!    tile), which become 16-byte fragments at once; a larger one gets its oriented
 //!    fixed-point corners and a depth plane and is copied into the bins of the
-//!    [`setup::TILE`]-pixel square tiles it overlaps.
+//!    [`setup::TILE`]-pixel square tiles it overlaps. For views with at least as many pixel
+//!    centres as triangles, the mesh is set up in [`cluster`] order, and a block (a cluster)
+//!    facing away from the camera is binned to its tiles as a reference instead.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two
@@ -25,7 +27,9 @@
 //!    `i32` for triangles of at most 32 px. Visibility by a perspective-correct depth: `-1/z`
 //!    (perspective) or `z` (orthographic), affine in screen space, interpolated in f64;
 //!    nearest wins, ties to the lower triangle index. The tile's z-buffer (12 KiB) stays in
-//!    L1 and is resolved at once, so no full-screen z-buffer is written or read.
+//!    L1 and is resolved at once, so no full-screen z-buffer is written or read. Then the
+//!    tile's deferred clusters: those hidden behind what is drawn are skipped, the others set
+//!    up and drawn in the tile (occlusion culling, exact: see [`cluster`]).
 //! 5. [`resolve`]: the depth written for a pixel is the shared ray–triangle test
 //!    ([`crate::intersect::PreparedRay::intersect`]) of the winning triangle with the pixel's
 //!    ray, so wherever `raster` and `naive` see the same triangle the depth is identical bit for
@@ -91,14 +95,22 @@
 //! compiles it to a branch; 36.3–37.1 → 36.4–36.6 ms); chunks of 2^15 triangles instead of
 //! 2^14 (two threads, best of six alternating runs 18.8 against 19.2 ms, each spreading over
 //! 19–27 ms); the large setups' triangle-order buffer kept per thread (hot in L2) instead of
-//! per chunk (best of five, two threads: 18.0 → 17.9 ms; one thread 35.6 → 35.2 ms). Not tried: back-face culling is not allowed (the methods are
-//! double-sided), and a hierarchical z-test was not built: it needs depth before the
-//! triangles that would use it (a second pass or front-to-back order), and at a depth
-//! complexity of ~2.3 (Dragon 1024²) the fragment z-test it could skip is cheap next to the
-//! per-triangle setup that it could not.
+//! per chunk (best of five, two threads: 18.0 → 17.9 ms; one thread 35.6 → 35.2 ms); the
+//! resolve as 16-lane arrays on AVX-512 (the divisions vectorised, bit-identical; tried again
+//! after the 8-lane dead end above, by wall time): Dragon 1024², two threads, 16.4 against
+//! 16.5 ms, the resolve waiting on the winners' corners. Back-face culling is not allowed (the
+//! methods are double-sided); culling clusters that face away *where they are hidden* is:
+//! [`cluster`] (its own dead ends are listed there).
 //!
-//! Open: the setup pass is still ~38% of a Dragon 1024² render, the tile pass and the resolve
-//! ~25% each (instructions). A tile-coherent order was tried as a probe (the Dragon's
+//! - clusters ([`cluster`]): the mesh in Morton order, the clusters facing away deferred to
+//!   their tiles and skipped where hidden (80–91% of them on the Dragon at 1024²). Dragon
+//!   1024², `front`, two threads, best of 15, three alternating runs: 18.0–22.1 → 16.3–16.5
+//!   ms, `bvh` 19.6–20.5 ms in the same runs; one thread, best of 5 alternating: 34.3 → 31.5 ms (setup and tile
+//!   passes 283M → 230M instructions, AVX2 path). At 256² views of the Dragon it is not used
+//!   (fewer centres than triangles: there it saved nothing).
+//!
+//! Open: the setup pass is still ~34% of a Dragon 1024² render (one thread, `perf`), the tile
+//! pass and the resolve ~26% each. A tile-coherent order was tried as a probe (the Dragon's
 //! triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
 //! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
 //! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent

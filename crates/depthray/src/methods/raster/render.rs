@@ -18,6 +18,7 @@ use super::tile::{raster, Coarse, CountSink, Sink, TileRect, ZSink, SLACK};
 use crate::camera::Camera;
 use crate::image::DepthImage;
 use crate::mesh::{BoundingSphere, Mesh};
+use crate::methods::auto::Plan;
 use crate::methods::{Method, RenderOptions, Rendered, Renderer};
 use crate::stats::Stats;
 
@@ -28,7 +29,8 @@ const Z_NEAR_REL: f64 = 1e-6;
 
 pub struct Raster {
     mesh: Arc<Mesh>,
-    /// The mesh in cluster order, made by the first view that uses it ([`use_clusters`]).
+    /// The mesh in cluster order, made by the first view that uses it ([`use_clusters`]), or
+    /// with the scene ([`Raster::for_plan`]).
     order: OnceLock<Order>,
     sphere: Option<BoundingSphere>,
     /// Buffers reused from view to view (one per concurrent render). Dead end: allocating
@@ -72,6 +74,17 @@ impl Raster {
             sphere,
             scratch: Mutex::new(Vec::new()),
         }
+    }
+
+    /// [`Raster::new`], with the cluster order made now (counted in the scene's build) when
+    /// views of the plan's size use it.
+    pub fn for_plan(mesh: Arc<Mesh>, plan: &Plan) -> Raster {
+        let r = Raster::new(mesh);
+        let pixels = plan.width as u64 * plan.height as u64;
+        if use_clusters(pixels, r.mesh.num_triangles()) {
+            r.order.get_or_init(|| Order::new(&r.mesh));
+        }
+        r
     }
 
     fn take_scratch(&self) -> Scratch {

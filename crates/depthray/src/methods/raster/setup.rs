@@ -581,7 +581,8 @@ fn setup_chunk_body(
             if bb.clipped == 0 {
                 if bb.some == 0 {
                     // Every triangle culled: the usual block when triangles are much
-                    // smaller than pixels (256² views of the Dragon).
+                    // smaller than pixels (256² views of the Dragon: the kernel for every
+                    // block cost the setup pass a quarter more instructions).
                     continue;
                 }
                 if src.defer {
