@@ -100,7 +100,11 @@
 //! after the 8-lane dead end above, by wall time): Dragon 1024², two threads, 16.4 against
 //! 16.5 ms, the resolve waiting on the winners' corners. Back-face culling is not allowed (the
 //! methods are double-sided); culling clusters that face away *where they are hidden* is:
-//! [`cluster`] (its own dead ends are listed there).
+//! [`cluster`] (its own dead ends are listed there). With clusters, the z-buffer's ids as
+//! positions in cluster order (so that the resolve reads the winners' corners in a coherent
+//! order; exact ties then look up mesh indices in the z-test): one thread, best of 5
+//! alternating, 32.1 → 35.7 ms, the tie check in the span z-test costing more than the
+//! resolve gained.
 //!
 //! - clusters ([`cluster`]): the mesh in Morton order, the clusters facing away deferred to
 //!   their tiles and skipped where hidden (80–91% of them on the Dragon at 1024²). Dragon
@@ -115,18 +119,19 @@
 //! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
 //! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent
 //! already); at 256² (20 views, another job loading the machine) 13.1–15.0 → 11.0–13.1 ms
-//! CPU a view. Not built: the order would cost every `Raster` a sort and a copy of its mesh
-//! (about 19 MB for the Dragon) against ~2 ms a view at 256² and nothing at 1024². What
-//! remains in the setup pass is the box pass's gathers and the depth plane's two divisions
-//! (changing those changes the keys' bits, so the reference hashes).
+//! CPU a view. Not built then, for ~2 ms a view at 256² and nothing at 1024² against a sort
+//! and a copy of the mesh (about 19 MB for the Dragon); built since, in [`cluster`], where
+//! the order makes the clusters that occlusion culling skips. What remains in the setup
+//! pass is the box pass's gathers and the depth plane's two divisions (changing those
+//! changes the keys' bits, so the reference hashes).
 //!
-//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md, runs of 14:50 and 15:00):
-//! Bunny 1024² 7.0–9.2 ms against 10.4–13.4; Dragon 1024² orthographic 19.9–20.6 against
-//! 21.8–22.7; Dragon 1024² perspective 17.1–19.7 against 18.2–18.7 ms, a tie within the
-//! spread of the runs (`bvh` got faster in the same session: prefetches, a scalar loop made
-//! vector). On the Dragon `raster` sets up all 871k triangles per view where the BVH touches
-//! the leaves near its rays; what is left to gain per triangle is memory traffic (setups and
-//! fragments written, sorted and read: see the dead ends in [`setup`]).
+//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md, session 4's quiet runs of
+//! 16:57 and 17:09): Dragon 1024² perspective 17.1 and 16.6 ms against 18.9 and 18.7 ms
+//! (0.90, 0.89; in session 3, before clusters, a tie: 17.1–19.7 against 18.2–18.7);
+//! orthographic 20.4 and 18.5 against 23.6 and 25.1 ms; Bunny 1024² 7.3 against 10.3 ms.
+//! Of the Dragon job's four views `bvh` still wins the one from below (12.6 against 14.9 ms):
+//! few pixels covered, and `raster` still sets up every cluster facing the camera (and the
+//! box pass of the others) where the BVH touches the leaves near its rays.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
