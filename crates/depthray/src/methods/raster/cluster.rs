@@ -75,7 +75,7 @@ pub struct Order {
     pub positions: Vec<[f32; 3]>,
     /// The mesh's signed volume is not negative: its triangles are wound counter-clockwise
     /// seen from outside (as most meshes are), so those facing the camera have a negative
-    /// doubled area on screen (see [`ClusterRef::back`]).
+    /// doubled area on screen (what decides which clusters are deferred).
     pub outward: bool,
 }
 

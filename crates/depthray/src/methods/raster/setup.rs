@@ -403,7 +403,7 @@ impl Tiling {
 
 /// Centre boxes of one block of [`BOX_LANES`] triangles (see [`centre_box`]); the masks
 /// have no bit for lanes past the block's length.
-pub struct BoxBlock {
+struct BoxBlock {
     /// Bit `l`: triangle `l` has a clipped corner (its box is not computed).
     clipped: u16,
     /// Bit `l`: triangle `l` is unclipped and its box holds a pixel centre.

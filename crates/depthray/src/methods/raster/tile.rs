@@ -66,7 +66,7 @@ pub trait Sink {
 }
 
 /// Side in pixels of a cell of [`ZSink`]'s coarse z-buffer.
-const CELL: usize = 4;
+pub const CELL: usize = 4;
 /// Cells of a tile's side.
 const CELLS: usize = TILE / CELL;
 
