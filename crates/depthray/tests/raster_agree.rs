@@ -11,6 +11,8 @@
 
 use std::sync::Arc;
 
+use depthray::methods::auto::Plan;
+use depthray::methods::raster::CLUSTER_MIN_VIEWS;
 use depthray::methods::Exactness;
 use depthray::test_util::{
     agreement_views, cameras_inside, coverage_tally, cuboid, icosphere, look, perturbed_icosphere,
@@ -43,12 +45,20 @@ fn compare(
         row_stride: 1,
         ..opts.clone()
     };
-    let raster = Scene::new(mesh.clone(), Method::Raster)
+    // Planned for many views of this size, as a dataset's views would be: the cluster order
+    // wherever the view has as many pixel centres as the mesh has triangles.
+    let many = Plan {
+        views: CLUSTER_MIN_VIEWS,
+        width: cam.width,
+        height: cam.height,
+    };
+    let raster = Scene::with_plan(mesh.clone(), Method::Raster, &many)
         .unwrap()
         .render(cam, &full)
         .unwrap()
         .image;
-    // Row sampling gives the same pixels on the sampled rows.
+    // Row sampling gives the same pixels on the sampled rows (a scene for one view: no
+    // cluster order).
     let sampled = Scene::new(mesh.clone(), Method::Raster)
         .unwrap()
         .render(cam, &opts)

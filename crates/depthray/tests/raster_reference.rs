@@ -9,6 +9,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use depthray::geom::DVec3;
+use depthray::methods::auto::Plan;
+use depthray::methods::raster::CLUSTER_MIN_VIEWS;
 use depthray::test_util::shared_meshes_dir;
 use depthray::views::ViewPreset;
 use depthray::{Camera, DepthKind, Mesh, Method, Pose, Projection, RenderOptions, Scene};
@@ -167,19 +169,31 @@ fn hashes(threads: usize) -> Vec<(String, u64)> {
         .build()
         .unwrap();
     pool.install(|| {
-        let mut scenes: Vec<(usize, Scene)> = Vec::new();
+        // Per mesh, a scene made for one view, and one made for many large views (with the
+        // cluster order from the start, used by every view with as many pixel centres as
+        // triangles): the same bits from both.
+        let mut scenes: Vec<(usize, Scene, Scene)> = Vec::new();
+        let many = Plan {
+            views: CLUSTER_MIN_VIEWS,
+            width: 4096,
+            height: 4096,
+        };
         cases()
             .into_iter()
             .map(|(name, mesh, cam, opts)| {
                 let key = Arc::as_ptr(&mesh) as usize;
                 if !scenes.iter().any(|s| s.0 == key) {
-                    scenes.push((key, Scene::new(mesh, Method::Raster).unwrap()));
+                    let one = Scene::new(mesh.clone(), Method::Raster).unwrap();
+                    let planned = Scene::with_plan(mesh, Method::Raster, &many).unwrap();
+                    scenes.push((key, one, planned));
                 }
-                let scene = &scenes.iter().find(|s| s.0 == key).unwrap().1;
+                let (_, one, planned) = scenes.iter().find(|s| s.0 == key).unwrap();
                 // Twice: the second render reuses the scratch buffers of the first.
-                let a = hash_image(&scene.render(&cam, &opts).unwrap().image);
-                let b = hash_image(&scene.render(&cam, &opts).unwrap().image);
+                let a = hash_image(&one.render(&cam, &opts).unwrap().image);
+                let b = hash_image(&one.render(&cam, &opts).unwrap().image);
                 assert_eq!(a, b, "{name}: second render differs");
+                let c = hash_image(&planned.render(&cam, &opts).unwrap().image);
+                assert_eq!(a, c, "{name}: the scene planned for many views differs");
                 (name, a)
             })
             .collect()

@@ -155,4 +155,4 @@ pub mod resolve;
 pub mod setup;
 pub mod tile;
 
-pub use render::{coverage_counts, Raster};
+pub use render::{coverage_counts, Raster, CLUSTER_MIN_VIEWS};

@@ -2,6 +2,7 @@
 //! that stays in L1 and resolved at once: the depth written is that of the shared ray–triangle
 //! test of the winner.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
@@ -29,9 +30,11 @@ const Z_NEAR_REL: f64 = 1e-6;
 
 pub struct Raster {
     mesh: Arc<Mesh>,
-    /// The mesh in cluster order, made by the first view that uses it ([`use_clusters`]), or
-    /// with the scene ([`Raster::for_plan`]).
+    /// The mesh in cluster order, made with the scene when its plan's views amortize it
+    /// ([`Raster::for_plan`]), or by the [`CLUSTER_MIN_VIEWS`]-th view that could use it.
     order: OnceLock<Order>,
+    /// Views rendered so far that could use the cluster order ([`clusters_apply`]).
+    big_views: AtomicUsize,
     sphere: Option<BoundingSphere>,
     /// Buffers reused from view to view (one per concurrent render). Dead end: allocating
     /// them per view cost a page fault per 4 KiB of fresh memory — tens of MB of setups per
@@ -56,20 +59,25 @@ struct Prepared<'a> {
     verts: &'a Vertices,
 }
 
-/// Whether a view of `pixels` sampled pixel centres of a mesh of `triangles` sets up the
-/// mesh in cluster order, with clusters facing away deferred: when there are at least as
-/// many centres as triangles. Below, a cluster covers a few centres at most, its deferral
-/// and occlusion test cost about what they save, and the order is not worth making (Dragon:
-/// 871k triangles; 1024² views gain, 256² ones do not; see `cluster`).
-fn use_clusters(pixels: u64, triangles: usize) -> bool {
+/// Whether a view of `pixels` sampled pixel centres of a mesh of `triangles` gains from the
+/// cluster order: when there are at least as many centres as triangles. Below, a cluster
+/// covers a few centres at most, and its deferral and occlusion test cost about what they
+/// save (Dragon: 871k triangles; 1024² views gain, 256² ones do not; see `cluster`).
+fn clusters_apply(pixels: u64, triangles: usize) -> bool {
     pixels >= triangles as u64
 }
+
+/// Views that amortize the cluster order: it costs about as much as 15–20 views save (the
+/// Dragon at 1024², two threads: ~30 ms to make, 1.5–2 ms a view saved, 16.5 → 15.1 ms on
+/// the mean of the benchmark's four views), so fewer views render faster without it.
+pub const CLUSTER_MIN_VIEWS: usize = 16;
 
 impl Raster {
     pub fn new(mesh: Arc<Mesh>) -> Raster {
         let sphere = mesh.bounding_sphere();
         Raster {
             order: OnceLock::new(),
+            big_views: AtomicUsize::new(0),
             mesh,
             sphere,
             scratch: Mutex::new(Vec::new()),
@@ -77,14 +85,25 @@ impl Raster {
     }
 
     /// [`Raster::new`], with the cluster order made now (counted in the scene's build) when
-    /// views of the plan's size use it.
+    /// the plan's views would use it and are enough to amortize it ([`CLUSTER_MIN_VIEWS`]).
     pub fn for_plan(mesh: Arc<Mesh>, plan: &Plan) -> Raster {
         let r = Raster::new(mesh);
         let pixels = plan.width as u64 * plan.height as u64;
-        if use_clusters(pixels, r.mesh.num_triangles()) {
+        if plan.views >= CLUSTER_MIN_VIEWS && clusters_apply(pixels, r.mesh.num_triangles()) {
             r.order.get_or_init(|| Order::new(&r.mesh));
         }
         r
+    }
+
+    /// Whether this view is set up in cluster order: it gains from it, and the order exists
+    /// or this scene has now rendered [`CLUSTER_MIN_VIEWS`] views that gain (then it is made).
+    /// The image is the same either way.
+    fn use_clusters(&self, pixels: u64) -> bool {
+        if !clusters_apply(pixels, self.mesh.num_triangles()) {
+            return false;
+        }
+        self.order.get().is_some()
+            || self.big_views.fetch_add(1, Ordering::Relaxed) + 1 >= CLUSTER_MIN_VIEWS
     }
 
     fn take_scratch(&self) -> Scratch {
@@ -292,11 +311,7 @@ impl Renderer for Raster {
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
         let stride = opts.row_stride.max(1);
         let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
-        self.render_with(
-            camera,
-            opts,
-            use_clusters(pixels, self.mesh.num_triangles()),
-        )
+        self.render_with(camera, opts, self.use_clusters(pixels))
     }
 }
 
@@ -363,14 +378,15 @@ impl Raster {
 }
 
 /// Test instrumentation: how many triangles cover each pixel centre (row-major `H x W`), by
-/// the same setup, clipping and fill rule as the renderer. With the top-left rule, a closed
-/// tessellation covers every centre exactly once.
+/// the same setup, clipping and fill rule as the renderer, in cluster order wherever a view
+/// could use it (so the tests see that path). With the top-left rule, a closed tessellation
+/// covers every centre exactly once.
 #[doc(hidden)]
 pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
     let r = Raster::new(mesh.clone());
     let mut sc = Scratch::default();
     let pixels = camera.width as u64 * camera.height as u64;
-    let clusters = use_clusters(pixels, mesh.num_triangles());
+    let clusters = clusters_apply(pixels, mesh.num_triangles());
     let p = r.prepare(
         camera,
         1,
