@@ -2,12 +2,14 @@
 //! of [`CLUSTER`] consecutive triangles, so that a cluster hidden behind what a tile has
 //! already drawn is skipped before any of its triangles is set up (occlusion culling).
 //!
-//! When: for views with at least as many pixel centres as the mesh has triangles
-//! (`render::use_clusters`; the Dragon's 871k triangles at 1024², not at 256²). Below, a
-//! cluster covers a few centres, and deferring it costs about what skipping it saves.
+//! When: for views with at least as many pixel centres as the mesh has triangles (the
+//! Dragon's 871k triangles at 1024², not at 256²; below, a cluster covers a few centres, and
+//! deferring it costs about what skipping it saves), in a scene made for at least
+//! [`super::CLUSTER_MIN_VIEWS`] views, or from the scene's 16th such view on: the order costs
+//! about what 15–20 views of the Dragon at 1024² save (~30 ms against 1.5–2 ms a view), so a
+//! few views render faster without it.
 //!
-//! Order (once per mesh, [`Order::new`]; made with the scene when its plan's views use it,
-//! else by the first view that does): triangles sorted by the Morton code of their centroids
+//! Order (once per mesh, [`Order::new`]): triangles sorted by the Morton code of their centroids
 //! (10 bits an axis over the vertices' bounding cube; ties in mesh order), vertices renumbered
 //! by first use. Scanned meshes come in slice order (a run of 16 of the Dragon's triangles
 //! spans ~370 px of a 1024² view and 5 rows); in Morton order a cluster spans ~7x7 px. The

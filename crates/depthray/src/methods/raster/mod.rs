@@ -18,8 +18,9 @@
 //!    tile), which become 16-byte fragments at once; a larger one gets its oriented
 //!    fixed-point corners and a depth plane and is copied into the bins of the
 //!    [`setup::TILE`]-pixel square tiles it overlaps. For views with at least as many pixel
-//!    centres as triangles, the mesh is set up in [`cluster`] order, and a block (a cluster)
-//!    facing away from the camera is binned to its tiles as a reference instead.
+//!    centres as triangles, in scenes made for many views ([`CLUSTER_MIN_VIEWS`]), the mesh
+//!    is set up in [`cluster`] order, and a block (a cluster) facing away from the camera is
+//!    binned to its tiles as a reference instead.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two
@@ -110,8 +111,10 @@
 //!   their tiles and skipped where hidden (80–91% of them on the Dragon at 1024²). Dragon
 //!   1024², `front`, two threads, best of 15, three alternating runs: 18.0–22.1 → 16.3–16.5
 //!   ms, `bvh` 19.6–20.5 ms in the same runs; one thread, best of 5 alternating: 34.3 → 31.5 ms (setup and tile
-//!   passes 283M → 230M instructions, AVX2 path). At 256² views of the Dragon it is not used
-//!   (fewer centres than triangles: there it saved nothing).
+//!   passes 283M → 230M instructions, AVX2 path); the four views of the benchmark's 1024²
+//!   job, best of 7 each, mean 16.5–16.9 → 15.1–15.2 ms. It is not used at 256² views of the
+//!   Dragon (fewer centres than triangles: there it saved nothing), nor in scenes for fewer
+//!   than [`CLUSTER_MIN_VIEWS`] views: the order (~30 ms) costs more than they save.
 //!
 //! Open: the setup pass is still ~34% of a Dragon 1024² render (one thread, `perf`), the tile
 //! pass and the resolve ~26% each. A tile-coherent order was tried as a probe (the Dragon's
@@ -125,13 +128,15 @@
 //! pass is the box pass's gathers and the depth plane's two divisions (changing those
 //! changes the keys' bits, so the reference hashes).
 //!
-//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md, session 4's quiet runs of
-//! 16:57 and 17:09): Dragon 1024² perspective 17.1 and 16.6 ms against 18.9 and 18.7 ms
-//! (0.90, 0.89; in session 3, before clusters, a tie: 17.1–19.7 against 18.2–18.7);
-//! orthographic 20.4 and 18.5 against 23.6 and 25.1 ms; Bunny 1024² 7.3 against 10.3 ms.
-//! Of the Dragon job's four views `bvh` still wins the one from below (12.6 against 14.9 ms):
-//! few pixels covered, and `raster` still sets up every cluster facing the camera (and the
-//! box pass of the others) where the BVH touches the leaves near its rays.
+//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md). With clusters (runs of
+//! 16:57 and 17:09, whose 4-view jobs used them): Dragon 1024² perspective 17.1 and 16.6 ms
+//! against 18.9 and 18.7 ms (0.90, 0.89); orthographic 20.4 and 18.5 against 23.6 and 25.1 ms.
+//! Without (the final policy in a 4-view job, run of 17:30; and session 3): perspective 20.2
+//! against 19.9 ms, a tie as in session 3 (17.1–19.7 against 18.2–18.7); orthographic 22.3
+//! against 26.9 ms; Bunny 1024² 7.5–11.6 against 11.0–14.2 ms. Of the Dragon job's four views
+//! `bvh` wins the one from below either way (12.5 against 14–16 ms): few pixels covered, and
+//! `raster` still sets up every cluster facing the camera (and the box pass of the others)
+//! where the BVH touches the leaves near its rays.
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
