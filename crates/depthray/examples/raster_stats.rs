@@ -13,6 +13,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use depthray::methods::raster::CLUSTER_MIN_VIEWS;
 use depthray::test_util::{icosphere, shared_meshes_dir};
 use depthray::views::ViewPreset;
 use depthray::{Camera, Mesh, Method, Projection, RenderOptions, Scene};
@@ -178,7 +179,7 @@ fn main() {
         depthray::simd::level().name()
     );
     let raster = Scene::new(mesh.clone(), Method::Raster).unwrap();
-    // What the first view with clusters pays once (best of 3).
+    // What a scene that uses clusters pays once (best of 3).
     let order_ms = (0..3)
         .map(|_| {
             let t = Instant::now();
@@ -188,7 +189,9 @@ fn main() {
             ms
         })
         .fold(f64::INFINITY, f64::min);
-    println!("cluster order (once per mesh, first view with clusters): {order_ms:.1} ms");
+    println!(
+        "cluster order (once per scene of {CLUSTER_MIN_VIEWS}+ large views): {order_ms:.1} ms"
+    );
     let bvh = with_bvh.then(|| Scene::new(mesh.clone(), Method::Bvh).unwrap());
 
     // `--views 0`: only the big view.

@@ -56,6 +56,13 @@ pub fn unit_cube() -> Mesh {
     cuboid([-0.5; 3], [0.5; 3])
 }
 
+/// `m` with every triangle's winding reversed (a closed outward mesh becomes inward: negative
+/// signed volume).
+pub fn flipped(m: &Mesh) -> Mesh {
+    let tris = m.triangles().iter().map(|t| [t[0], t[2], t[1]]).collect();
+    Mesh::new(m.positions().to_vec(), tris).expect("same vertices, same indices")
+}
+
 /// A geodesic sphere: an icosahedron subdivided `level` times and projected to radius `r`
 /// (20 * 4^level triangles, closed and consistently oriented).
 pub fn icosphere(level: u32, r: f64) -> Mesh {

@@ -81,6 +81,9 @@ pub struct Order {
     pub outward: bool,
 }
 
+/// Triangles per task of the key pass.
+const KEY_CHUNK: usize = 1 << 14;
+
 /// Bits of the Morton code per axis.
 const MORTON_BITS: u32 = 10;
 
@@ -145,18 +148,27 @@ impl Order {
         // Centroids times 3 against 3 * lo.
         let scale = if side > 0.0 { top / (3.0 * side) } else { 0.0 };
         let cell = |c: f64, a: usize| ((c - 3.0 * lo[a] as f64) * scale).clamp(0.0, top) as u32;
-        let keys: Vec<u64> = tris
-            .par_iter()
+        // The keys, and six times the signed volume (divergence theorem: the sum of
+        // det(p0, p1, p2)) in the same pass over the corners.
+        let mut keys = vec![0u64; tris.len()];
+        let volume: f64 = keys
+            .par_chunks_mut(KEY_CHUNK)
+            .zip(tris.par_chunks(KEY_CHUNK))
             .enumerate()
-            .map(|(i, t)| {
-                let [a, b, c] = t.map(|k| pos[k as usize]);
-                let s = [0, 1, 2].map(|i| a[i] as f64 + b[i] as f64 + c[i] as f64);
-                let code = spread3(cell(s[0], 0))
-                    | spread3(cell(s[1], 1)) << 1
-                    | spread3(cell(s[2], 2)) << 2;
-                (code as u64) << 32 | i as u64
+            .map(|(n, (keys, tris))| {
+                let mut volume = 0.0;
+                for (j, (key, t)) in keys.iter_mut().zip(tris).enumerate() {
+                    let [a, b, c] = t.map(|k| Vec3::from_array(pos[k as usize]).as_f64());
+                    volume += a.dot(b.cross(c));
+                    let s = a + b + c;
+                    let code = spread3(cell(s.x, 0))
+                        | spread3(cell(s.y, 1)) << 1
+                        | spread3(cell(s.z, 2)) << 2;
+                    *key = (code as u64) << 32 | (n * KEY_CHUNK + j) as u64;
+                }
+                volume
             })
-            .collect();
+            .sum();
         let keys = radix_sort_codes(keys);
         let index: Vec<u32> = keys.iter().map(|&k| k as u32).collect();
         drop(keys);
@@ -176,14 +188,6 @@ impl Order {
             }
         }
         let positions: Vec<[f32; 3]> = old_of.par_iter().map(|&v| pos[v as usize]).collect();
-        // Six times the signed volume (divergence theorem: the sum of det(p0, p1, p2)).
-        let volume: f64 = tris
-            .par_iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|k| Vec3::from_array(pos[k as usize]).as_f64());
-                a.dot(b.cross(c))
-            })
-            .sum();
         Order {
             tris: out,
             index,
@@ -279,7 +283,7 @@ pub fn round_down_f32(x: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_util::icosphere;
+    use crate::test_util::{flipped, icosphere};
 
     #[test]
     fn order_is_a_permutation_with_the_same_corners() {
@@ -295,13 +299,7 @@ mod tests {
         }
         assert!(o.positions.len() <= mesh.positions().len());
         assert!(o.outward);
-        let inward: Vec<[u32; 3]> = mesh
-            .triangles()
-            .iter()
-            .map(|t| [t[0], t[2], t[1]])
-            .collect();
-        let inward = Mesh::new(mesh.positions().to_vec(), inward).unwrap();
-        assert!(!Order::new(&inward).outward);
+        assert!(!Order::new(&flipped(&mesh)).outward);
     }
 
     #[test]

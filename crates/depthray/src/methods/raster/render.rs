@@ -414,15 +414,9 @@ mod tests {
     use crate::geom::DVec3;
     use crate::image::DepthKind;
     use crate::test_util::{
-        cameras_inside, icosphere, look, perturbed_icosphere, shared_meshes_dir,
+        cameras_inside, flipped, icosphere, look, perturbed_icosphere, shared_meshes_dir,
     };
     use crate::views::ViewPreset;
-
-    /// `m` with every triangle's winding reversed (inward, negative signed volume).
-    fn flipped(m: &Mesh) -> Mesh {
-        let tris = m.triangles().iter().map(|t| [t[0], t[2], t[1]]).collect();
-        Mesh::new(m.positions().to_vec(), tris).unwrap()
-    }
 
     /// `a` and `b` in one mesh, `b`'s vertices moved by `offset`.
     fn union(a: &Mesh, b: &Mesh, offset: [f32; 3]) -> Mesh {

@@ -247,8 +247,7 @@ fn setup_shape(
     if u0 > u1 || v0 > v1 || no_sampled_row(v0, v1, stride) {
         return None;
     }
-    let (x, y) = (xs.map(|c| c as i64), ys.map(|c| c as i64));
-    let area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+    let area2 = doubled_area(xs, ys);
     if area2 == 0 {
         return None;
     }
@@ -268,6 +267,17 @@ fn setup_shape(
         kmin: 0.0,
     };
     Some((s, orient(key, neg)))
+}
+
+/// The doubled signed area `(x1-x0)(y2-y0) - (y1-y0)(x2-x0)` of snapped corners: `i32`
+/// differences (exact, the corners being below 2^30 in magnitude) and widening products
+/// (one instruction per four or eight lanes in the block kernels). The value for a clipped
+/// corner's lane wraps and is not used.
+#[inline(always)]
+fn doubled_area(x: [i32; 3], y: [i32; 3]) -> i64 {
+    let wide = |a: i32, b: i32| a as i64 * b as i64;
+    let d = |p: [i32; 3], a: usize, b: usize| p[b].wrapping_sub(p[a]);
+    wide(d(x, 0, 1), d(y, 0, 2)).wrapping_sub(wide(d(y, 0, 1), d(x, 0, 2)))
 }
 
 /// No sampled row (`row_stride`) among the box's rows `v0..=v1`. (The plane stays relative
@@ -315,8 +325,7 @@ pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
     let b = (ex1 * k2 - k1 * ex2) / det;
     let c = k[0] - a * dx[0] - b * dy[0];
     s.plane = [c, a, b];
-    let lo = |a: f64, b: f64| if b < a { b } else { a };
-    s.kmin = round_down_f32(lo(lo(k[0], k[1]), k[2]));
+    s.kmin = round_down_f32(least(&k));
 }
 
 /// The set-up triangles of one chunk of the mesh, binned: tile `t` rasterizes
@@ -417,11 +426,25 @@ struct BoxBlock {
     /// The snapped corners, as gathered (`x[c][l]`: corner `c` of triangle `l`).
     x: [[i32; BOX_LANES]; 3],
     y: [[i32; BOX_LANES]; 3],
-    /// The union `[u0, u1, v0, v1]` of the boxes of the `some` lanes (empty when none).
-    rect: [i32; 4],
 }
 
 impl BoxBlock {
+    /// The union `[u0, u1, v0, v1]` of the boxes of the `some` lanes: `i32` lane minima and
+    /// maxima (the empty box's bounds elsewhere), reduced at the end. (Only deferral needs it,
+    /// so the box pass does not compute it.)
+    #[inline(always)]
+    fn union(&self) -> [i32; 4] {
+        let mut r = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
+        for l in 0..BOX_LANES {
+            let m = -(((self.some >> l) & 1) as i32);
+            r[0] = r[0].min((self.u0[l] & m) | (i32::MAX & !m));
+            r[1] = r[1].max((self.u1[l] & m) | (i32::MIN & !m));
+            r[2] = r[2].min((self.v0[l] & m) | (i32::MAX & !m));
+            r[3] = r[3].max((self.v1[l] & m) | (i32::MIN & !m));
+        }
+        r
+    }
+
     /// Lane `l`'s setup, corners oriented (`neg`: swapped), plane not yet set.
     #[inline(always)]
     fn setup(&self, l: usize, neg: bool, index: u32) -> Setup {
@@ -464,7 +487,6 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES], len: usize
         v1: [0; L],
         x,
         y,
-        rect: [0; 4],
     };
     let mut clipped = [false; L];
     let mut some = [false; L];
@@ -485,17 +507,6 @@ fn box_lanes(frame: &Frame, v: &[u64], block: &[[u32; 3]; BOX_LANES], len: usize
         small[l] = some[l] & small_box(u0, u1, v0, v1);
         (out.u0[l], out.u1[l], out.v0[l], out.v1[l]) = (u0, u1, v0, v1);
     }
-    // The union of the `some` boxes: `i32` lane minima and maxima (the empty box's bounds
-    // elsewhere), reduced at the end.
-    let mut r = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
-    for (l, &s) in some.iter().enumerate() {
-        let m = -(s as i32);
-        r[0] = r[0].min((out.u0[l] & m) | (i32::MAX & !m));
-        r[1] = r[1].max((out.u1[l] & m) | (i32::MIN & !m));
-        r[2] = r[2].min((out.v0[l] & m) | (i32::MAX & !m));
-        r[3] = r[3].max((out.v1[l] & m) | (i32::MIN & !m));
-    }
-    out.rect = r;
     out.clipped = lane_mask(&clipped);
     out.some = lane_mask(&some);
     out.small = lane_mask(&small);
@@ -683,7 +694,7 @@ fn deferred(
 ) -> Option<ClusterRef> {
     let area = projected_area(bb);
     let back = if outward { area > 0 } else { area < 0 };
-    let [u0, u1, v0, v1] = bb.rect;
+    let [u0, u1, v0, v1] = bb.union();
     let tb = TILE.trailing_zeros();
     let tiles = ((u1 >> tb) - (u0 >> tb) + 1) * ((v1 >> tb) - (v0 >> tb) + 1);
     (back && tiles <= MAX_DEFER_TILES).then(|| ClusterRef {
@@ -696,32 +707,36 @@ fn deferred(
     })
 }
 
+/// The least of `k` (not empty), by plain comparisons (`f64::min`'s NaN handling costs a
+/// compare and a blend each; keys of unclipped corners are never NaN).
+#[inline(always)]
+fn least(k: &[f64]) -> f64 {
+    k[1..].iter().fold(k[0], |a, &b| if b < a { b } else { a })
+}
+
 /// [`ClusterRef::bound`] of a block: its `some` lanes' least corner key, rounded down.
 #[inline(always)]
 fn key_bound(vkey: &[f64], block: &[[u32; 3]; BOX_LANES], some: u16) -> f32 {
-    let lo = |a: f64, b: f64| if b < a { b } else { a };
     let mut m = [f64::INFINITY; BOX_LANES];
     for (l, t) in block.iter().enumerate() {
-        let k = t.map(|c| vkey[c as usize]);
+        let k = least(&t.map(|c| vkey[c as usize]));
         m[l] = if (some >> l) & 1 != 0 {
-            lo(lo(k[0], k[1]), k[2])
+            k
         } else {
             f64::INFINITY
         };
     }
-    round_down_f32(m.iter().fold(f64::INFINITY, |a, &k| lo(a, k)))
+    round_down_f32(least(&m))
 }
 
 /// The sum of the doubled signed areas of the block's `some` lanes (exact: see
 /// [`block_cover`]).
 #[inline(always)]
 fn projected_area(bb: &BoxBlock) -> i64 {
-    let wide = |a: i32, b: i32| a as i64 * b as i64;
     let mut sum = 0i64;
     for l in 0..BOX_LANES {
         let (x, y) = ([0, 1, 2].map(|c| bb.x[c][l]), [0, 1, 2].map(|c| bb.y[c][l]));
-        let d = |p: [i32; 3], a: usize, b: usize| p[b].wrapping_sub(p[a]);
-        let area2 = wide(d(x, 0, 1), d(y, 0, 2)).wrapping_sub(wide(d(y, 0, 1), d(x, 0, 2)));
+        let area2 = doubled_area(x, y);
         sum = sum.wrapping_add(if (bb.some >> l) & 1 != 0 { area2 } else { 0 });
     }
     sum
@@ -880,7 +895,6 @@ impl BoxBlock {
             v1: lane(s.v1 as i32),
             x: s.x.map(lane),
             y: s.y.map(lane),
-            rect: [s.u0, s.u1, s.v0, s.v1].map(i32::from),
         }
     }
 }
@@ -934,7 +948,7 @@ fn block_cover(frame: &Frame, bb: &BoxBlock) -> BlockCover {
             ys[c] = bb.y[c][l];
         }
         let d = |p: [i32; 3], a: usize, b: usize| p[b].wrapping_sub(p[a]);
-        let area2 = wide(d(xs, 0, 1), d(ys, 0, 2)).wrapping_sub(wide(d(ys, 0, 1), d(xs, 0, 2)));
+        let area2 = doubled_area(xs, ys);
         neg[l] = area2 < 0;
         flat[l] = area2 == 0;
         let (xs, ys) = (orient(xs, neg[l]), orient(ys, neg[l]));

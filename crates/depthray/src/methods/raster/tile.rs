@@ -88,11 +88,6 @@ impl Coarse {
         }
     }
 
-    /// Every cell out of date (a new tile, or fragments written anywhere).
-    pub fn reset(&mut self) {
-        self.dirty = u64::MAX;
-    }
-
     /// The bits of the cells that overlap the box (inclusive, local pixels).
     #[inline(always)]
     fn cells([u0, u1, v0, v1]: [usize; 4]) -> u64 {
