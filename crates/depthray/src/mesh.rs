@@ -1,5 +1,7 @@
 //! The one mesh type every loader produces and every method consumes: indexed triangles.
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 use crate::geom::{DVec3, Vec3};
 
@@ -36,7 +38,19 @@ impl Aabb {
     pub fn center(&self) -> DVec3 {
         (self.min.as_f64() + self.max.as_f64()) * 0.5
     }
+    /// The box of both.
+    pub fn union(self, o: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
 }
+
+/// Triangles per task of the passes over every corner ([`Mesh::bounds`],
+/// [`Mesh::bounding_sphere`]): parallel, and the same result in any order (minima and
+/// maxima).
+const CORNER_TASK: usize = 1 << 15;
 
 /// A sphere enclosing every referenced vertex: centre of the bounding box, radius the largest
 /// distance from it (not the minimal sphere, but deterministic and within a factor sqrt(3)).
@@ -129,13 +143,18 @@ impl Mesh {
 
     /// Bounds of the vertices that triangles reference.
     pub fn bounds(&self) -> Aabb {
-        let mut b = Aabb::EMPTY;
-        for t in &self.triangles {
-            for &k in t {
-                b.grow(Vec3::from_array(self.positions[k as usize]));
-            }
-        }
-        b
+        self.triangles
+            .par_chunks(CORNER_TASK)
+            .map(|ts| {
+                let mut b = Aabb::EMPTY;
+                for t in ts {
+                    for &k in t {
+                        b.grow(Vec3::from_array(self.positions[k as usize]));
+                    }
+                }
+                b
+            })
+            .reduce(|| Aabb::EMPTY, Aabb::union)
     }
 
     /// See [`BoundingSphere`]. `None` for a mesh with no triangles.
@@ -145,13 +164,20 @@ impl Mesh {
             return None;
         }
         let center = b.center();
-        let mut r2: f64 = 0.0;
-        for t in &self.triangles {
-            for &k in t {
-                let d = Vec3::from_array(self.positions[k as usize]).as_f64() - center;
-                r2 = r2.max(d.dot(d));
-            }
-        }
+        let r2 = self
+            .triangles
+            .par_chunks(CORNER_TASK)
+            .map(|ts| {
+                let mut r2: f64 = 0.0;
+                for t in ts {
+                    for &k in t {
+                        let d = Vec3::from_array(self.positions[k as usize]).as_f64() - center;
+                        r2 = r2.max(d.dot(d));
+                    }
+                }
+                r2
+            })
+            .reduce(|| 0.0, f64::max);
         Some(BoundingSphere {
             center,
             radius: r2.sqrt(),

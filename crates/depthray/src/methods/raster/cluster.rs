@@ -54,6 +54,7 @@
 
 use rayon::prelude::*;
 
+use super::cull::{cluster_boxes, ClusterBox};
 use crate::geom::Vec3;
 use crate::mesh::Mesh;
 
@@ -79,6 +80,9 @@ pub struct Order {
     /// seen from outside (as most meshes are), so those facing the camera have a negative
     /// doubled area on screen (what decides which clusters are deferred).
     pub outward: bool,
+    /// Every cluster's box and normals, for deferring it before the box pass
+    /// ([`super::cull`]).
+    pub boxes: Vec<ClusterBox>,
 }
 
 /// Triangles per task of the key pass.
@@ -188,11 +192,13 @@ impl Order {
             }
         }
         let positions: Vec<[f32; 3]> = old_of.par_iter().map(|&v| pos[v as usize]).collect();
+        let boxes = cluster_boxes(&out, &positions);
         Order {
             tris: out,
             index,
             positions,
             outward: volume >= 0.0,
+            boxes,
         }
     }
 }
@@ -209,6 +215,8 @@ pub struct Source<'a> {
     pub defer: bool,
     /// [`Order::outward`].
     pub outward: bool,
+    /// [`Order::boxes`] (empty in the mesh's order).
+    pub boxes: &'a [ClusterBox],
 }
 
 impl<'a> Source<'a> {
@@ -220,6 +228,7 @@ impl<'a> Source<'a> {
             index: None,
             defer: false,
             outward: true,
+            boxes: &[],
         }
     }
 
@@ -231,6 +240,7 @@ impl<'a> Source<'a> {
             index: Some(&order.index),
             defer: true,
             outward: order.outward,
+            boxes: &order.boxes,
         }
     }
 

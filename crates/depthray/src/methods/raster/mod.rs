@@ -154,6 +154,7 @@
 
 pub mod clip;
 pub mod cluster;
+pub mod cull;
 pub mod frame;
 pub mod render;
 pub mod resolve;

@@ -9,6 +9,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::cluster::{Order, Source};
+use super::cull::ViewCull;
 use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Resolve};
 use super::setup::{
@@ -146,6 +147,7 @@ impl Raster {
         };
         transform_vertices(&frame, &camera.pose, src.positions, verts);
         let verts = &*verts;
+        let cull = ViewCull::new(&frame, &camera.pose, src.outward);
         let view = ChunkView {
             frame: &frame,
             pose: &camera.pose,
@@ -153,6 +155,7 @@ impl Raster {
             verts,
             tiling,
             stride,
+            cull: src.defer.then_some(&cull),
         };
         let chunks = src.tris.len().div_ceil(TRI_CHUNK);
         bins.resize_with(chunks, Default::default);
@@ -584,8 +587,9 @@ mod tests {
         let cam = Camera::perspective_fov(512, 512, 40.0, far.unwrap()).unwrap();
         let (tested, hidden) = culling(&both, &cam);
         assert!(tested > 500, "{tested} tested");
+        // (80% when only the box pass deferred; the 3D judge defers a few more rim clusters.)
         assert!(
-            hidden as f64 > 0.8 * tested as f64,
+            hidden as f64 > 0.75 * tested as f64,
             "{hidden} of {tested} skipped"
         );
     }

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use super::clip::clip_triangle;
 use super::cluster::{round_down_f32, ClusterRef, Source, CLUSTER, MAX_DEFER_TILES};
+use super::cull::{Verdict, ViewCull};
 use super::frame::{round_ne, Frame};
 use super::tile::{raster, top_left_bias, Sink, TileRect};
 use crate::camera::{Pose, Projection};
@@ -358,6 +359,8 @@ pub struct Bins {
     tmp_frags: Vec<Fragment>,
     /// Deferred clusters in triangle order before the counting sort.
     tmp_refs: Vec<ClusterRef>,
+    /// The chunk's blocks that the box pass sees (all, or those [`ViewCull`] left).
+    todo: Vec<u32>,
 }
 
 /// A covered pixel centre of a small triangle, found in the setup pass.
@@ -533,6 +536,8 @@ pub struct ChunkView<'a> {
     pub verts: &'a Vertices,
     pub tiling: Tiling,
     pub stride: u32,
+    /// Clusters judged before the box pass (in cluster order).
+    pub cull: Option<&'a ViewCull>,
 }
 
 crate::simd_dispatch! {
@@ -566,6 +571,7 @@ fn setup_chunk_body(
         verts,
         tiling,
         stride,
+        cull,
     } = *view;
     tmp.clear();
     bins.tmp_refs.clear();
@@ -575,20 +581,41 @@ fn setup_chunk_body(
     };
     let (v, vkey) = (&verts.xy[..], &verts.key[..]);
     if !v.is_empty() {
-        let blocks = tris.chunks(BOX_LANES);
-        for (bi, block) in blocks.enumerate() {
+        // In cluster order, the clusters judged in 3D first: those deferred or dropped are
+        // neither prefetched nor gathered.
+        let blocks = tris.len().div_ceil(BOX_LANES) as u32;
+        bins.todo.clear();
+        match cull {
+            Some(vc) => {
+                for bi in 0..blocks {
+                    let base = first + bi as usize * BOX_LANES;
+                    match vc.judge(&src.boxes[base / CLUSTER], base as u32) {
+                        Verdict::Setup => bins.todo.push(bi),
+                        Verdict::Drop => {}
+                        Verdict::Defer(c) => bins.tmp_refs.push(c),
+                    }
+                }
+            }
+            None => bins.todo.extend(0..blocks),
+        }
+        let block_of = |bi: u32| {
+            let b = bi as usize * BOX_LANES;
+            &tris[b..(b + BOX_LANES).min(tris.len())]
+        };
+        for (j, &bi) in bins.todo.iter().enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's
             // work; measured ~3% of the render on the Dragon at 1024²).
-            if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
-                for t in next {
+            if let Some(&next) = bins.todo.get(j + 2) {
+                for t in block_of(next) {
                     for &k in t {
                         prefetch(v.as_ptr().wrapping_add(k as usize));
                     }
                 }
             }
+            let block = block_of(bi);
+            let base = first + bi as usize * BOX_LANES;
             let full = padded(block);
             let bb = box_lanes(frame, v, &full, block.len());
-            let base = first + bi * BOX_LANES;
             if bb.clipped == 0 {
                 if bb.some == 0 {
                     // Every triangle culled: the usual block when triangles are much
