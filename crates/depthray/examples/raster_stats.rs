@@ -4,7 +4,7 @@
 //! two renders interleaved so that both see the same load on a shared machine.
 //!
 //! `cargo run --release --example raster_stats -- MESH [--views N] [--big SIZE] [--reps R]
-//! [--bvh] [--no-check]` (`--views 0`: the big view only; without MESH: the shared Bunny, or an icosphere when the shared
+//! [--bvh] [--no-check] [--clusters]` (`--views 0`: the big view only; without MESH: the shared Bunny, or an icosphere when the shared
 //! meshes are absent). Each time is the best of R (default 3) renders after a warm-up render,
 //! on all cores (rayon's pool; `RAYON_NUM_THREADS=1` for one); the best CPU time (all
 //! threads of the process, Linux) is printed beside it — at one thread, the robust figure on a
@@ -146,6 +146,7 @@ fn main() {
     let mut verify = true;
     let mut reps = 3usize;
     let mut with_bvh = false;
+    let mut clusters = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -154,6 +155,7 @@ fn main() {
             "--reps" => reps = it.next().and_then(|s| s.parse().ok()).expect("--reps R"),
             "--bvh" => with_bvh = true,
             "--no-check" => verify = false,
+            "--clusters" => clusters = true,
             p => path = Some(std::path::PathBuf::from(p)),
         }
     }
@@ -178,7 +180,14 @@ fn main() {
         rayon::current_num_threads(),
         depthray::simd::level().name()
     );
-    let raster = Scene::new(mesh.clone(), Method::Raster).unwrap();
+    // `--clusters`: a scene planned for many views, so that it is made with the cluster order
+    // (used by the views with as many pixel centres as triangles).
+    let plan = depthray::methods::auto::Plan {
+        views: if clusters { usize::MAX } else { 1 },
+        width: big,
+        height: big,
+    };
+    let raster = Scene::with_plan(mesh.clone(), Method::Raster, &plan).unwrap();
     // What a scene that uses clusters pays once (best of 3).
     let order_ms = (0..3)
         .map(|_| {

@@ -4,10 +4,16 @@
 //!
 //! When: for views with at least as many pixel centres as the mesh has triangles (the
 //! Dragon's 871k triangles at 1024², not at 256²; below, a cluster covers a few centres, and
-//! deferring it costs about what skipping it saves), in a scene made for at least
-//! [`super::CLUSTER_MIN_VIEWS`] views, or from the scene's 16th such view on: the order costs
-//! about what 15–20 views of the Dragon at 1024² save (~30 ms against 1.5–2 ms a view), so a
-//! few views render faster without it.
+//! deferring it costs about what skipping it saves: 20 views at 256², 11.7 ms a view either
+//! way), in a scene made for at least [`super::CLUSTER_MIN_VIEWS`] views, or from the
+//! scene's 4th such view on. The order and its boxes cost the Dragon ~17–20 ms at two
+//! threads (~40 at one) and a view at 1024² gains 3–5 ms (~12 at one: the coherent order
+//! also misses the caches less), so it pays from about 3.5–5 views (`examples/job_time.rs`:
+//! Dragon, `fibonacci` views at 1024², scene and views, best of 8–16 alternating rounds on a
+//! loaded machine; two threads, 4 views: 88.4–98.1 ms with the order against 90.7–112.4
+//! without, 5 views 95.6 against 105.1, 3 views 69.8–73.2 against 62.2–67.6; one thread,
+//! 4 views: 177.8–222.1 against 192.2–246.0; the Bunny's 4 views at two threads 41.9–47.6
+//! against 44.3–49.3).
 //!
 //! Order (once per mesh, [`Order::new`]): triangles sorted by the Morton code of their centroids
 //! (10 bits an axis over the vertices' bounding cube; ties in mesh order), vertices renumbered
@@ -62,7 +68,16 @@
 //!   ~30M instructions a view, more than it saved;
 //! - vertices ordered by their own Morton code (36.1 against 34.7 ms with first use) or
 //!   triangles ordered by their least corner in that order (35.7 against 33.3 ms);
-//! - no vertex renumbering (the mesh's vertex order): 36.3 against 33.5 ms.
+//! - no vertex renumbering (the mesh's vertex order): 36.3 against 33.5 ms;
+//! - a local order instead (Morton order within windows of 4k, 16k or 64k triangles of the
+//!   mesh's own order, no renumbering): 16–22 ms to make, but 22–26 ms a view against 20
+//!   (two threads, loaded machine);
+//! - with the 3D judge ([`super::cull`]), every cluster deferred, those facing the camera too
+//!   (when in one tile), each tile's references drawn sorted by bound: 222M against 226M
+//!   instructions a view (`callgrind`), no gain; deferred clusters sorted by bound alone:
+//!   tile pass 107.1M → 101.2M, about what the sort costs;
+//! - a scratch pool shared by all scenes, so that a new scene's first view pays no page
+//!   faults: no gain (`job_time`, 4 views: glibc reuses the freed memory anyway).
 //!
 //! Dead ends in making the order (the Dragon, [`Order::new`]'s phases, ms at one thread unless
 //! said):

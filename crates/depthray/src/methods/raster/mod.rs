@@ -18,9 +18,10 @@
 //!    tile), which become 16-byte fragments at once; a larger one gets its oriented
 //!    fixed-point corners and a depth plane and is copied into the bins of the
 //!    [`setup::TILE`]-pixel square tiles it overlaps. For views with at least as many pixel
-//!    centres as triangles, in scenes made for many views ([`CLUSTER_MIN_VIEWS`]), the mesh
-//!    is set up in [`cluster`] order, and a block (a cluster) facing away from the camera is
-//!    binned to its tiles as a reference instead.
+//!    centres as triangles, in scenes made for several views ([`CLUSTER_MIN_VIEWS`]), the
+//!    mesh is set up in [`cluster`] order, and a block (a cluster) facing away from the
+//!    camera is binned to its tiles as a reference instead: judged from its box in world
+//!    space before any of its corners is read ([`cull`]), or else after the box pass.
 //! 4. [`tile`]: tiles in parallel (rayon). Coverage at pixel centres `(u + 0.5, v + 0.5)` —
 //!    the point `Camera::ray(u, v)` passes through — by integer edge functions (Pineda 1988)
 //!    with the top-left fill rule (Direct3D 10 / OpenGL), so a centre on an edge shared by two
@@ -114,7 +115,13 @@
 //!   passes 283M → 230M instructions, AVX2 path); the four views of the benchmark's 1024²
 //!   job, best of 7 each, mean 16.5–16.9 → 15.1–15.2 ms. It is not used at 256² views of the
 //!   Dragon (fewer centres than triangles: there it saved nothing), nor in scenes for fewer
-//!   than [`CLUSTER_MIN_VIEWS`] views: the order (~30 ms) costs more than they save.
+//!   than [`CLUSTER_MIN_VIEWS`] views: the order costs more than they save.
+//! - clusters judged in 3D ([`cull`]): a cluster facing away deferred from its world-space
+//!   box, its corners never gathered in the setup pass (Dragon 1024² `front`, clusters on,
+//!   `callgrind`: setup pass 127.7M → 102.8M instructions a view, tile pass 101.1M →
+//!   105.6M); with the order made in parallel buckets (31 → 17 ms at two threads), the order
+//!   pays from about four views (was sixteen): the benchmark's 4-view job at 1024² now uses
+//!   it.
 //!
 //! Open: the setup pass is still ~34% of a Dragon 1024² render (one thread, `perf`), the tile
 //! pass and the resolve ~26% each. A tile-coherent order was tried as a probe (the Dragon's

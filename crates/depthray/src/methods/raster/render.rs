@@ -68,10 +68,10 @@ fn clusters_apply(pixels: u64, triangles: usize) -> bool {
     pixels >= triangles as u64
 }
 
-/// Views that amortize the cluster order: it costs about as much as 15–20 views save (the
-/// Dragon at 1024², two threads: ~30 ms to make, 1.5–2 ms a view saved, 16.5 → 15.1 ms on
-/// the mean of the benchmark's four views), so fewer views render faster without it.
-pub const CLUSTER_MIN_VIEWS: usize = 16;
+/// Views that amortize the cluster order: it and its boxes cost about what 3.5–5 views save
+/// (the Dragon at 1024², `examples/job_time.rs`: two threads ~17–20 ms to make, 3–5 ms a
+/// view saved; one thread ~40 ms, ~12 ms a view), so fewer views render faster without it.
+pub const CLUSTER_MIN_VIEWS: usize = 4;
 
 impl Raster {
     pub fn new(mesh: Arc<Mesh>) -> Raster {

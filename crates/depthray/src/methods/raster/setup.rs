@@ -359,8 +359,6 @@ pub struct Bins {
     tmp_frags: Vec<Fragment>,
     /// Deferred clusters in triangle order before the counting sort.
     tmp_refs: Vec<ClusterRef>,
-    /// The chunk's blocks that the box pass sees (all, or those [`ViewCull`] left).
-    todo: Vec<u32>,
 }
 
 /// A covered pixel centre of a small triangle, found in the setup pass.
@@ -581,39 +579,32 @@ fn setup_chunk_body(
     };
     let (v, vkey) = (&verts.xy[..], &verts.key[..]);
     if !v.is_empty() {
-        // In cluster order, the clusters judged in 3D first: those deferred or dropped are
-        // neither prefetched nor gathered.
-        let blocks = tris.len().div_ceil(BOX_LANES) as u32;
-        bins.todo.clear();
-        match cull {
-            Some(vc) => {
-                for bi in 0..blocks {
-                    let base = first + bi as usize * BOX_LANES;
-                    match vc.judge(&src.boxes[base / CLUSTER], base as u32) {
-                        Verdict::Setup => bins.todo.push(bi),
-                        Verdict::Drop => {}
-                        Verdict::Defer(c) => bins.tmp_refs.push(c),
-                    }
-                }
-            }
-            None => bins.todo.extend(0..blocks),
-        }
-        let block_of = |bi: u32| {
-            let b = bi as usize * BOX_LANES;
-            &tris[b..(b + BOX_LANES).min(tris.len())]
-        };
-        for (j, &bi) in bins.todo.iter().enumerate() {
+        let blocks = tris.chunks(BOX_LANES);
+        for (bi, block) in blocks.enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's
             // work; measured ~3% of the render on the Dragon at 1024²).
-            if let Some(&next) = bins.todo.get(j + 2) {
-                for t in block_of(next) {
+            if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
+                for t in next {
                     for &k in t {
                         prefetch(v.as_ptr().wrapping_add(k as usize));
                     }
                 }
             }
-            let block = block_of(bi);
-            let base = first + bi as usize * BOX_LANES;
+            let base = first + bi * BOX_LANES;
+            // In cluster order, judged in 3D first: deferred or dropped before its corners are
+            // gathered. (Dead end: the chunk's clusters judged first and only the blocks left
+            // prefetched and set up, through a list: the mesh-order path, which has no judge,
+            // took 5% more instructions.)
+            if let Some(vc) = cull {
+                match vc.judge(&src.boxes[base / CLUSTER], base as u32) {
+                    Verdict::Setup => {}
+                    Verdict::Drop => continue,
+                    Verdict::Defer(c) => {
+                        bins.tmp_refs.push(c);
+                        continue;
+                    }
+                }
+            }
             let full = padded(block);
             let bb = box_lanes(frame, v, &full, block.len());
             if bb.clipped == 0 {
