@@ -280,7 +280,11 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     best: Dict[str, Tuple[float, float]] = {}
     images: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
     for rnd in range(repeat + 1):  # round 0 is the warm-up
-        for r in runners:
+        # Each round starts with the next runner: the first of a round follows the previous
+        # round's last (often a peer whose thread pool is still winding down), and a method
+        # always in that place measured up to 15 % slower than the same method beside it.
+        k = rnd % len(runners)
+        for r in runners[k:] + runners[:k]:
             # Let the previous runner's worker threads go idle first: thread pools that spin
             # after a parallel region (TBB under Embree and Open3D, Dr.Jit's) otherwise take a
             # core from whoever is timed next.

@@ -107,7 +107,8 @@ pub const CLUSTER: usize = 16;
 /// overlaps).
 pub const MAX_DEFER_TILES: i32 = 4;
 
-/// The mesh in cluster order (a copy: 12 bytes a triangle, 4 for its index, 12 a vertex).
+/// The mesh in cluster order (a copy: 12 bytes a triangle, 4 for its index, 12 a vertex, 32 a
+/// cluster for its box).
 #[derive(Default)]
 pub struct Order {
     /// Triangles in Morton order, corners numbered into `positions`.
