@@ -123,9 +123,11 @@
 //!   pays from about four views (was sixteen): the benchmark's 4-view job at 1024² now uses
 //!   it.
 //!
-//! Open: the setup pass is still ~34% of a Dragon 1024² render (one thread, `perf`), the tile
-//! pass and the resolve ~26% each. A tile-coherent order was tried as a probe (the Dragon's
-//! triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
+//! Open: with clusters, a Dragon 1024² render is a third each setup pass, tile pass and resolve
+//! (`perf`, two threads: 19.6, 19.1 and 19.6% of the samples; without, the setup pass ~34%).
+//! The resolve reads the winners' corners in the mesh's order, scattered (the z-buffer's ids
+//! as cluster positions were a dead end, above). A tile-coherent order was tried as a probe
+//! (the Dragon's triangles sorted by the Morton code of their centroids, vertices renumbered by first use,
 //! before the scene was made): 46.6 → 45.1 ms at one thread, within the noise, so the
 //! gathers of the vertices do not wait on memory much (the Dragon's own order is coherent
 //! already); at 256² (20 views, another job loading the machine) 13.1–15.0 → 11.0–13.1 ms
@@ -135,15 +137,15 @@
 //! pass is the box pass's gathers and the depth plane's two divisions (changing those
 //! changes the keys' bits, so the reference hashes).
 //!
-//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md). With clusters (runs of
-//! 16:57 and 17:09, whose 4-view jobs used them): Dragon 1024² perspective 17.1 and 16.6 ms
-//! against 18.9 and 18.7 ms (0.90, 0.89); orthographic 20.4 and 18.5 against 23.6 and 25.1 ms.
-//! Without (the final policy in a 4-view job, run of 17:30; and session 3): perspective 20.2
-//! against 19.9 ms, a tie as in session 3 (17.1–19.7 against 18.2–18.7); orthographic 22.3
-//! against 26.9 ms; Bunny 1024² 7.5–11.6 against 11.0–14.2 ms. Of the Dragon job's four views
-//! `bvh` wins the one from below either way (12.5 against 14–16 ms): few pixels covered, and
-//! `raster` still sets up every cluster facing the camera (and the box pass of the others)
-//! where the BVH touches the leaves near its rays.
+//! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md). Session 5 (the cluster order
+//! in the 4-view jobs, its boxes judged in 3D): Dragon 1024² perspective 0.80–0.91 of `bvh`'s
+//! time in five of six runs (20.8 against 26.1 ms in the full run of 19:20; 15.3 against 18.7
+//! at best), a tie (23.8 against 23.4) in one where everything was slow; orthographic
+//! 0.67–0.94. Session 4 (no order in a 4-view job): perspective 20.2 against 19.9 ms, a tie;
+//! with the order, 0.89–0.90. Of the Dragon job's four views `bvh` wins the one from below
+//! (few pixels covered, where the BVH touches only the leaves near its rays), by less since
+//! the 3D judge: 12.5–16.7 against 12.1–13.2 ms (best of 8 fresh scenes, two runs; the
+//! other three views 14.3–20.4 against 19.2–22.6).
 //!
 //! Exactness ([`crate::methods::Exactness::Coverage`]): not bit-identical to `naive` at exact
 //! ties — a pixel centre within the f32 rounding of the watertight 3D test (~1e-5 px) of an
