@@ -27,6 +27,11 @@
 //! [`MAX_DEFER_TILES`] tiles, it takes the box pass as before. Exact: a deferred cluster's
 //! bound is at most every fragment key it can produce (see [`super::cluster`]), and dropping
 //! one whose rectangle of centres is empty drops no fragment.
+//!
+//! What it buys (Dragon 1024², `front`, clusters on, `callgrind`, AVX2 path): the setup pass
+//! 127.7M → 102.8M instructions a view, the tile pass 101.1M → 105.6M (looser boxes, a few more
+//! clusters deferred); the boxes cost ~76 instructions a triangle once (~2.6 ms for the Dragon
+//! at two threads). Dead end: the corners transposed into lane arrays for the boxes (below).
 
 use rayon::prelude::*;
 
