@@ -15,6 +15,12 @@
 //! arrays (auto-vectorised, the permutation by selects) cost ~250 instructions a covered
 //! pixel against ~200 for the scalar code it replaced — gathering and transposing the nine
 //! corner coordinates and the scalar tail per lane ate the gain.
+//!
+//! Dead end (Dragon 1024² `front`, clusters on, two threads, best of 15, four alternating
+//! runs): in cluster order, the winners' corners read from the order's copy of the mesh
+//! through a mesh-to-order map (prefetched 24 pixels ahead), so that a tile's reads are
+//! coherent: trace 8.13–8.54 ms against 7.73–8.20 — the prefetches already hide the
+//! scattered reads.
 
 use super::frame::Frame;
 use super::setup::TILE;
