@@ -139,7 +139,7 @@
 //!
 //! Against `bvh` (`depthray bench`, both threads, BENCHMARKS.md). Session 5 (the cluster order
 //! in the 4-view jobs, its boxes judged in 3D): Dragon 1024² perspective 0.80–0.91 of `bvh`'s
-//! time in five of six runs (20.8 against 26.1 ms in the full run of 19:20; 15.3 against 18.7
+//! time in six of seven runs (20.8 against 26.1 ms in the full run of 19:20; 15.3 against 18.7
 //! at best), a tie (23.8 against 23.4) in one where everything was slow; orthographic
 //! 0.67–0.94. Session 4 (no order in a 4-view job): perspective 20.2 against 19.9 ms, a tie;
 //! with the order, 0.89–0.90. Of the Dragon job's four views `bvh` wins the one from below
