@@ -45,6 +45,19 @@ impl Aabb {
             max: self.max.max(o.max),
         }
     }
+    /// The box of `points` (all of them, referenced or not), in parallel.
+    pub fn of_points(points: &[[f32; 3]]) -> Aabb {
+        points
+            .par_chunks(3 * CORNER_TASK)
+            .map(|ps| {
+                let mut b = Aabb::EMPTY;
+                for &p in ps {
+                    b.grow(Vec3::from_array(p));
+                }
+                b
+            })
+            .reduce(|| Aabb::EMPTY, Aabb::union)
+    }
 }
 
 /// Triangles per task of the passes over every corner ([`Mesh::bounds`],

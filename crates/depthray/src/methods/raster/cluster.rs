@@ -97,7 +97,7 @@ use rayon::prelude::*;
 
 use super::cull::{cluster_boxes, ClusterBox};
 use crate::geom::Vec3;
-use crate::mesh::Mesh;
+use crate::mesh::{Aabb, Mesh};
 
 /// Triangles per cluster: one block of the setup pass's lane kernels.
 pub const CLUSTER: usize = 16;
@@ -179,17 +179,8 @@ struct Grid {
 
 impl Grid {
     fn new(pos: &[[f32; 3]]) -> Grid {
-        let empty = || ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        let grow = |(lo, hi): ([f32; 3], [f32; 3]), p: &[f32; 3]| {
-            (
-                [0, 1, 2].map(|i| lo[i].min(p[i])),
-                [0, 1, 2].map(|i| hi[i].max(p[i])),
-            )
-        };
-        let (lo, hi) = pos
-            .par_chunks(KEY_CHUNK)
-            .map(|c| c.iter().fold(empty(), grow))
-            .reduce(empty, |a, b| grow(grow(a, &b.0), &b.1));
+        let b = Aabb::of_points(pos);
+        let (lo, hi) = (b.min.to_array(), b.max.to_array());
         let side = (0..3)
             .map(|i| hi[i] as f64 - lo[i] as f64)
             .fold(0.0, f64::max);
@@ -262,24 +253,25 @@ impl Keys {
             index: vec![0; n],
             starts: Vec::with_capacity(BUCKETS + 1),
         };
-        let mut shares: Vec<Vec<Share>> = self
-            .counts
-            .iter()
-            .map(|_| Vec::with_capacity(BUCKETS))
+        // Bucket by bucket, each chunk's share of it.
+        let chunks = self.counts.len();
+        let lens: Vec<usize> = (0..BUCKETS)
+            .flat_map(|d| self.counts.iter().map(move |c| c[d] as usize))
             .collect();
-        let (mut rest, mut rest_i, mut at) = (&mut b.tris[..], &mut b.index[..], 0);
-        for d in 0..BUCKETS {
+        let mut at = 0;
+        for bucket in lens.chunks(chunks) {
             b.starts.push(at);
-            for (share, counts) in shares.iter_mut().zip(&self.counts) {
-                let len = counts[d] as usize;
-                let (part, tail) = std::mem::take(&mut rest).split_at_mut(len);
-                let (part_i, tail_i) = std::mem::take(&mut rest_i).split_at_mut(len);
-                share.push((part, part_i));
-                (rest, rest_i) = (tail, tail_i);
-                at += len;
-            }
+            at += bucket.iter().sum::<usize>();
         }
         b.starts.push(at);
+        let mut shares: Vec<Vec<Share>> =
+            (0..chunks).map(|_| Vec::with_capacity(BUCKETS)).collect();
+        let parts = split_lens(&mut b.tris, lens.iter().copied())
+            .into_iter()
+            .zip(split_lens(&mut b.index, lens.iter().copied()));
+        for (j, part) in parts.enumerate() {
+            shares[j % chunks].push(part);
+        }
         self.codes
             .par_chunks(KEY_CHUNK)
             .zip(tris.par_chunks(KEY_CHUNK))
@@ -301,6 +293,17 @@ impl Keys {
 /// Where a chunk writes its triangles of a bucket, and their indices.
 type Share<'a> = (&'a mut [[u32; 3]], &'a mut [u32]);
 
+/// `s` cut into consecutive parts of the lengths `lens` (summing to at most its length).
+fn split_lens<T>(mut s: &mut [T], lens: impl IntoIterator<Item = usize>) -> Vec<&mut [T]> {
+    lens.into_iter()
+        .map(|len| {
+            let (part, tail) = std::mem::take(&mut s).split_at_mut(len);
+            s = tail;
+            part
+        })
+        .collect()
+}
+
 /// The triangles and their mesh indices in order of the top digits of their codes.
 struct Buckets {
     tris: Vec<[u32; 3]>,
@@ -313,17 +316,16 @@ impl Buckets {
     /// Each bucket sorted by the low bits of its codes (then index), in parallel over the
     /// buckets; per bucket, the vertices that its triangles use, in order of first use in it.
     fn sort(&mut self, codes: &[u32], vertices: usize) -> Vec<Vec<u32>> {
-        let mut buckets = Vec::with_capacity(BUCKETS);
-        let (mut rest, mut rest_i) = (&mut self.tris[..], &mut self.index[..]);
-        for w in self.starts.windows(2) {
-            let len = w[1] - w[0];
-            if len > 0 {
-                let (part, tail) = std::mem::take(&mut rest).split_at_mut(len);
-                let (part_i, tail_i) = std::mem::take(&mut rest_i).split_at_mut(len);
-                buckets.push((part, part_i));
-                (rest, rest_i) = (tail, tail_i);
-            }
-        }
+        let lens = || {
+            self.starts
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .filter(|&len| len > 0)
+        };
+        let buckets: Vec<Share> = split_lens(&mut self.tris, lens())
+            .into_iter()
+            .zip(split_lens(&mut self.index, lens()))
+            .collect();
         buckets
             .into_par_iter()
             .map_init(
@@ -476,13 +478,7 @@ fn renumber(
     }
     drop(seen);
     let mut positions = vec![[0f32; 3]; next as usize];
-    let mut parts = Vec::with_capacity(lists.len());
-    let mut rest = &mut positions[..];
-    for list in &lists {
-        let (part, tail) = std::mem::take(&mut rest).split_at_mut(list.len());
-        parts.push(part);
-        rest = tail;
-    }
+    let parts = split_lens(&mut positions, lists.iter().map(Vec::len));
     lists.par_iter().zip(parts).for_each(|(list, part)| {
         for (&v, p) in list.iter().zip(part) {
             *p = pos[v as usize];
@@ -587,6 +583,30 @@ pub struct ClusterRef {
     pub u1: u16,
     pub v0: u16,
     pub v1: u16,
+}
+
+impl ClusterRef {
+    /// The reference of the cluster whose first triangle is `first` and whose box of pixel
+    /// centres is `[u0, u1, v0, v1]` (inclusive, in the image), if that box overlaps at most
+    /// [`MAX_DEFER_TILES`] tiles; `bound()` gives its [`ClusterRef::bound`], computed only
+    /// then.
+    #[inline(always)]
+    pub fn deferrable(
+        first: u32,
+        [u0, u1, v0, v1]: [i32; 4],
+        bound: impl FnOnce() -> f32,
+    ) -> Option<ClusterRef> {
+        let tb = super::setup::TILE.trailing_zeros();
+        let tiles = ((u1 >> tb) - (u0 >> tb) + 1) * ((v1 >> tb) - (v0 >> tb) + 1);
+        (tiles <= MAX_DEFER_TILES).then(|| ClusterRef {
+            bound: bound(),
+            first,
+            u0: u0 as u16,
+            u1: u1 as u16,
+            v0: v0 as u16,
+            v1: v1 as u16,
+        })
+    }
 }
 
 /// `x` rounded towards minus infinity to an f32 (a NaN stays NaN). Branch-free: whether the

@@ -23,8 +23,8 @@
 //!
 //! A cluster is judged only when its box lies in front of the near plane and inside the
 //! guard band (its triangles are then never clipped, as a deferred cluster must not be);
-//! otherwise, or when it faces the camera or its rectangle overlaps more than
-//! [`MAX_DEFER_TILES`] tiles, it takes the box pass as before. Exact: a deferred cluster's
+//! otherwise, or when it faces the camera or its rectangle overlaps too many tiles
+//! ([`ClusterRef::deferrable`]), it takes the box pass as before. Exact: a deferred cluster's
 //! bound is at most every fragment key it can produce (see [`super::cluster`]), and dropping
 //! one whose rectangle of centres is empty drops no fragment.
 //!
@@ -35,9 +35,8 @@
 
 use rayon::prelude::*;
 
-use super::cluster::{round_down_f32, ClusterRef, CLUSTER, MAX_DEFER_TILES};
+use super::cluster::{round_down_f32, ClusterRef, CLUSTER};
 use super::frame::Frame;
-use super::setup::TILE;
 use crate::camera::{Pose, Projection};
 use crate::geom::DVec3;
 
@@ -253,19 +252,11 @@ impl ViewCull {
         if u0 > u1 || v0 > v1 {
             return Verdict::Drop;
         }
-        let tb = TILE.trailing_zeros();
-        let tiles = ((u1 >> tb) - (u0 >> tb) + 1) * ((v1 >> tb) - (v0 >> tb) + 1);
-        if tiles > MAX_DEFER_TILES as i64 {
-            return Verdict::Setup;
+        let rect = [u0, u1, v0, v1].map(|c| c as i32);
+        match ClusterRef::deferrable(first, rect, || round_down_f32(bound)) {
+            Some(c) => Verdict::Defer(c),
+            None => Verdict::Setup,
         }
-        Verdict::Defer(ClusterRef {
-            bound: round_down_f32(bound),
-            first,
-            u0: u0 as u16,
-            u1: u1 as u16,
-            v0: v0 as u16,
-            v1: v1 as u16,
-        })
     }
 }
 

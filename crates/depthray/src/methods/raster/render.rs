@@ -147,7 +147,9 @@ impl Raster {
         };
         transform_vertices(&frame, &camera.pose, src.positions, verts);
         let verts = &*verts;
-        let cull = ViewCull::new(&frame, &camera.pose, src.outward);
+        let cull = src
+            .defer
+            .then(|| ViewCull::new(&frame, &camera.pose, src.outward));
         let view = ChunkView {
             frame: &frame,
             pose: &camera.pose,
@@ -155,7 +157,7 @@ impl Raster {
             verts,
             tiling,
             stride,
-            cull: src.defer.then_some(&cull),
+            cull: cull.as_ref(),
         };
         let chunks = src.tris.len().div_ceil(TRI_CHUNK);
         bins.resize_with(chunks, Default::default);

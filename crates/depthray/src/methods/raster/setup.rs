@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::clip::clip_triangle;
-use super::cluster::{round_down_f32, ClusterRef, Source, CLUSTER, MAX_DEFER_TILES};
+use super::cluster::{round_down_f32, ClusterRef, Source, CLUSTER};
 use super::cull::{Verdict, ViewCull};
 use super::frame::{round_ne, Frame};
 use super::tile::{raster, top_left_bias, Sink, TileRect};
@@ -700,8 +700,8 @@ fn padded(block: &[[u32; 3]]) -> [[u32; 3]; BOX_LANES] {
 }
 
 /// The reference of an unclipped block with a survivor when it is deferred: it faces away
-/// from the camera (most of its projected area) and overlaps at most [`MAX_DEFER_TILES`]
-/// tiles.
+/// from the camera (most of its projected area) and is small enough
+/// ([`ClusterRef::deferrable`]).
 #[inline(always)]
 fn deferred(
     bb: &BoxBlock,
@@ -712,17 +712,10 @@ fn deferred(
 ) -> Option<ClusterRef> {
     let area = projected_area(bb);
     let back = if outward { area > 0 } else { area < 0 };
-    let [u0, u1, v0, v1] = bb.union();
-    let tb = TILE.trailing_zeros();
-    let tiles = ((u1 >> tb) - (u0 >> tb) + 1) * ((v1 >> tb) - (v0 >> tb) + 1);
-    (back && tiles <= MAX_DEFER_TILES).then(|| ClusterRef {
-        bound: key_bound(vkey, block, bb.some),
-        first: first as u32,
-        u0: u0 as u16,
-        u1: u1 as u16,
-        v0: v0 as u16,
-        v1: v1 as u16,
-    })
+    if !back {
+        return None;
+    }
+    ClusterRef::deferrable(first as u32, bb.union(), || key_bound(vkey, block, bb.some))
 }
 
 /// The least of `k` (not empty), by plain comparisons (`f64::min`'s NaN handling costs a
