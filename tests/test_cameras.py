@@ -185,3 +185,82 @@ def test_camera_takes_K_as_well_as_fx_fy_cx_cy():
         depthray.Camera(64, 48, fx=50, world_from_camera=pose)
     with pytest.raises(TypeError, match="world_from_camera"):
         depthray.Camera(64, 48, K=K.tolist())
+
+
+def _stems(folder):
+    return sorted(p.name for p in folder.glob("*.npy"))
+
+
+def test_render_cameras_json_repeats_the_views_bit_for_bit(tmp_path):
+    """`depthray render --cameras` renders exactly the views of an earlier cameras.json; at
+    another size each view keeps its field of view; other outputs can be asked for."""
+    from depthray.cli import main
+
+    spot = str(depthray.example_mesh_path())
+    assert main(["render", spot, "--views", "icosahedron", "--size", "40x24", "--format", "npy",
+                 "--projection", "orthographic", "-o", str(tmp_path / "a")]) == 0
+    first = tmp_path / "a" / "cameras.json"
+    assert main(["render", spot, "--cameras", str(first), "--format", "npy,mask",
+                 "-o", str(tmp_path / "b")]) == 0
+    stems = _stems(tmp_path / "a")
+    assert len(stems) == 12 and stems == _stems(tmp_path / "b")
+    for s in stems:
+        a, b = np.load(tmp_path / "a" / s), np.load(tmp_path / "b" / s)
+        assert a.tobytes() == b.tobytes(), s
+    assert depthray.load_cameras(tmp_path / "b" / "cameras.json") == depthray.load_cameras(first)
+    # Twice the size: the same silhouette, sampled twice as finely (the camera is resized,
+    # not refitted: the hit fraction stays within sampling error).
+    assert main(["render", spot, "--cameras", str(first), "--size", "80x48", "--format", "npy",
+                 "-o", str(tmp_path / "c")]) == 0
+    for s in stems:
+        a, c = np.load(tmp_path / "a" / s), np.load(tmp_path / "c" / s)
+        assert c.shape == (48, 80)
+        assert abs(np.isfinite(a).mean() - np.isfinite(c).mean()) < 0.05, s
+    for (_, ca), (_, cc) in zip(depthray.load_cameras(first),
+                                depthray.load_cameras(tmp_path / "c" / "cameras.json")):
+        assert cc.world_from_camera == ca.world_from_camera
+        assert np.allclose(np.array(cc.K)[:2], np.array(ca.K)[:2] * 2)
+
+
+def test_explicit_cameras_in_params_keep_their_model_and_depth_kind(tmp_path):
+    v, f = icosahedron()
+    mesh = depthray.Mesh(v * 4, f)
+    pano = depthray.Camera.equirectangular(32, 16, np.eye(4).tolist(),
+                                           elevation_range=(-25, 15))
+    path = tmp_path / "cameras.json"
+    views = [{"name": "lidar", "index": 0, "width": 32, "height": 16,
+              "projection": "perspective", "depth_kind": "distance", "K": pano.K,
+              "world_from_camera": pano.world_from_camera, "files": {},
+              "model": "equirectangular", "azimuth_radians": [-np.pi, np.pi],
+              "elevation_radians": [np.radians(-25), np.radians(15)]}]
+    path.write_text(json.dumps({"views": views}))
+    p = depthray.RenderParams(cameras=path)
+    assert (p.size, p.depth, p.views, p.cameras) == ((32, 16), "distance", None, str(path))
+    assert depthray.RenderParams(**p.as_dict()) == p
+    import pickle
+
+    assert pickle.loads(pickle.dumps(p)) == p
+    stack = depthray.render_views(mesh, params=p)
+    want = depthray.Scene(mesh, "bvh").render(pano, depth="distance")
+    assert stack.shape == (1, 16, 32) and np.array_equal(stack[0], want)
+    depthray.render_to_dir(mesh, tmp_path / "o", p)
+    assert np.array_equal(np.load(tmp_path / "o" / "lidar.npy"), want)
+
+
+def test_bad_explicit_cameras_name_the_file(tmp_path):
+    with pytest.raises(ValueError, match="exclusive"):
+        depthray.RenderParams(views="cube", cameras=tmp_path / "x.json")
+    with pytest.raises(OSError):
+        depthray.RenderParams(cameras=tmp_path / "missing.json")
+    empty = tmp_path / "empty.json"
+    empty.write_text(json.dumps({"views": []}))
+    with pytest.raises(ValueError, match="empty.json.*no views"):
+        depthray.RenderParams(cameras=empty)
+    mesh = depthray.load_mesh(depthray.example_mesh_path())
+    depthray.render_to_dir(mesh, tmp_path / "o", views="cube", size=(16, 12))
+    doc = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    doc["views"][1]["width"] = 17
+    mixed = tmp_path / "mixed.json"
+    mixed.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="mixed.json.*share a size"):
+        depthray.RenderParams(cameras=mixed)

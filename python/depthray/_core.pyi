@@ -224,8 +224,17 @@ class RenderParams:
     ``depth="z"``, ``projection="perspective"``, ``fov=40.0`` (vertical, degrees),
     ``up="y"``, ``formats="npy"`` (comma-separated npy, png16, exr, preview),
     ``png_scale=None`` (fitted per view), ``triangle_ids=False``, ``stack=False``,
-    ``stats=False``. Raises ``ValueError`` for an unknown name (the message lists the valid
-    ones), a size that is not positive, a field of view outside (0, 180) degrees for
+    ``stats=False``, ``cameras=None``.
+
+    ``cameras`` (a path to a ``cameras.json`` written by depthray) replaces the preset: its
+    views, every camera bit for bit, rendered at their own size and depth kind unless ``size``
+    or ``depth`` are given (a camera at another size keeps its field of view: ``K`` is scaled);
+    ``projection``, ``fov`` and ``up`` do not apply, and ``views`` may not be given with it.
+    The file is read when the parameters are made (a worker that unpickles them reads it
+    again, so the path must exist there).
+
+    Raises ``ValueError`` for an unknown name (the message lists the valid
+    ones), a ``cameras.json`` that is not valid (naming the file), a size that is not positive, a field of view outside (0, 180) degrees for
     perspective views, or no output format. Equal parameters compare equal;
     ``RenderParams(**p.as_dict()) == p``; it pickles, so worker processes get the same
     parameters.
@@ -237,11 +246,14 @@ class RenderParams:
         projection: Optional[str] = None, fov: Optional[float] = None, up: Optional[str] = None,
         formats: Optional[str] = None, png_scale: Optional[float] = None,
         triangle_ids: Optional[bool] = None, stack: Optional[bool] = None,
-        stats: Optional[bool] = None,
+        stats: Optional[bool] = None, cameras: Union[str, PathLike[str], None] = None,
     ) -> None: ...
     @property
-    def views(self) -> str:
-        """The view preset's name, e.g. ``"fibonacci:20"``."""
+    def views(self) -> Optional[str]:
+        """The view preset's name, e.g. ``"fibonacci:20"`` (``None`` with ``cameras``)."""
+    @property
+    def cameras(self) -> Optional[str]:
+        """The ``cameras.json`` whose views are rendered, or ``None``."""
     @property
     def size(self) -> Tuple[int, int]:
         """``(width, height)`` in pixels."""

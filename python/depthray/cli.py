@@ -65,8 +65,12 @@ def _add_view_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--views", default=None,
                    help="view preset: front, cube, icosahedron, dodecahedron, fibonacci:N, ring:N "
                         f"(default: {d.views})")
+    p.add_argument("--cameras", default=None, metavar="CAMERAS_JSON",
+                   help="render the views of a cameras.json written by depthray instead of a "
+                        "preset (at their own size and depth kind unless --size/--depth say "
+                        "otherwise; --projection, --fov and --up do not apply)")
     p.add_argument("--size", type=_size, default=None,
-                   help=f"image size N or WxH (default {d.width}x{d.height})")
+                   help=f"image size N or WxH (default {d.width}x{d.height}, or the cameras')")
     p.add_argument("--projection", choices=["perspective", "orthographic"], default=None,
                    help=f"(default {d.projection})")
     p.add_argument("--fov", type=float, default=None,
@@ -89,7 +93,7 @@ def _params(args, **extra) -> RenderParams:
     """The one parameter bundle of the options given (unset ones: the core's defaults)."""
     given = dict(views=args.views, size=args.size, projection=args.projection, fov=args.fov,
                  up=args.up, method=args.method, depth=args.depth, formats=args.format,
-                 png_scale=args.png_scale, **extra)
+                 png_scale=args.png_scale, cameras=args.cameras, **extra)
     return RenderParams(**{k: v for k, v in given.items() if v is not None})
 
 

@@ -9,7 +9,9 @@ use depthray::cancel::{run_polling, POLL_INTERVAL};
 use depthray::geom::DVec3;
 use depthray::instanced::InstancedScene;
 use depthray::instances::{Instance, Instances, Transform};
-use depthray::job::{render_instances_to_dir_until, RenderJob, DEFAULT_FOV_Y_DEGREES};
+use depthray::job::{
+    render_instances_to_dir_until, ExplicitViews, RenderJob, DEFAULT_FOV_Y_DEGREES,
+};
 use depthray::mesh::WorldPositions;
 use depthray::output::OutputFormat;
 use depthray::query::RayHits as CoreRayHits;
@@ -558,21 +560,11 @@ impl Camera {
     }
 }
 
-/// The cameras of `params`' view preset fitted to a mesh: a list of `(name, Camera)`.
+/// The cameras of `params` for a mesh (the preset's fitted to it, or the explicit ones at
+/// the parameters' size): a list of `(name, Camera)`.
 #[pyfunction]
 fn view_cameras(mesh: &Mesh, params: &RenderParams) -> PyResult<Vec<(String, Camera)>> {
-    let j = &params.0;
-    let views = j
-        .views
-        .cameras_up(
-            &mesh.0,
-            j.width,
-            j.height,
-            j.projection,
-            j.fov_y_degrees,
-            j.up,
-        )
-        .map_err(err)?;
+    let views = params.0.views_of(&mesh.0).map_err(err)?;
     Ok(views
         .into_iter()
         .map(|v| (v.name, Camera(v.camera)))
@@ -991,7 +983,7 @@ impl RenderParams {
     #[new]
     #[pyo3(signature = (*, views=None, size=None, method=None, depth=None, projection=None,
                         fov=None, up=None, formats=None, png_scale=None, triangle_ids=None,
-                        stack=None, stats=None))]
+                        stack=None, stats=None, cameras=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         views: Option<&str>,
@@ -1006,11 +998,26 @@ impl RenderParams {
         triangle_ids: Option<bool>,
         stack: Option<bool>,
         stats: Option<bool>,
+        cameras: Option<PathBuf>,
     ) -> PyResult<Self> {
         let d = RenderJob::default();
+        if views.is_some() && cameras.is_some() {
+            return Err(PyValueError::new_err(
+                "views and cameras are exclusive: give a view preset or a cameras.json",
+            ));
+        }
+        let explicit = cameras
+            .map(|p| ExplicitViews::read(&p).map(Arc::new))
+            .transpose()
+            .map_err(err)?;
+        // Explicit views default to their own size and depth kind.
+        let (d_size, d_depth) = match &explicit {
+            Some(e) => ((e.width, e.height), e.depth),
+            None => ((d.width, d.height), d.depth),
+        };
         let (width, height) = match size {
             Some(s) => image_size(s)?,
-            None => (d.width, d.height),
+            None => d_size,
         };
         let job = RenderJob {
             views: views
@@ -1040,7 +1047,7 @@ impl RenderParams {
                 .map(DepthKind::parse)
                 .transpose()
                 .map_err(err)?
-                .unwrap_or(d.depth),
+                .unwrap_or(d_depth),
             formats: formats
                 .map(OutputFormat::parse)
                 .transpose()
@@ -1050,14 +1057,22 @@ impl RenderParams {
             triangle_ids: triangle_ids.unwrap_or(d.triangle_ids),
             stack: stack.unwrap_or(d.stack),
             stats: stats.unwrap_or(d.stats),
+            cameras: explicit,
         };
         job.validate().map_err(err)?;
         Ok(RenderParams(job))
     }
 
+    /// The view preset's name (`None` with explicit `cameras`).
     #[getter]
-    fn views(&self) -> String {
-        self.0.views.name()
+    fn views(&self) -> Option<String> {
+        self.0.cameras.is_none().then(|| self.0.views.name())
+    }
+    /// The `cameras.json` whose views are rendered, or `None` (the preset's views).
+    #[getter]
+    fn cameras(&self) -> Option<String> {
+        let path = self.0.cameras.as_ref()?;
+        Some(path.path.to_string_lossy().into_owned())
     }
     #[getter]
     fn size(&self) -> (u32, u32) {
@@ -1130,6 +1145,7 @@ impl RenderParams {
         d.set_item("triangle_ids", self.triangle_ids())?;
         d.set_item("stack", self.stack())?;
         d.set_item("stats", self.stats())?;
+        d.set_item("cameras", self.cameras())?;
         Ok(d)
     }
 

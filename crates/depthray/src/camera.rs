@@ -614,6 +614,27 @@ impl Camera {
         }
     }
 
+    /// The same camera at another image size: the same pose, model and field of view, `K`
+    /// scaled by `width / self.width` and `height / self.height` (for an orthographic camera,
+    /// the same view rectangle). At the camera's own size it is the camera, bit for bit.
+    pub fn resized(&self, width: u32, height: u32) -> Result<Camera> {
+        if (width, height) == (self.width, self.height) {
+            return Ok(*self);
+        }
+        let sx = width as f64 / self.width as f64;
+        let sy = height as f64 / self.height as f64;
+        let k = self.intrinsics;
+        let scaled = Intrinsics {
+            fx: k.fx * sx,
+            fy: k.fy * sy,
+            cx: k.cx * sx,
+            cy: k.cy * sy,
+        };
+        let mut c = Camera::new(width, height, self.projection, scaled, self.pose)?;
+        c.model = self.model;
+        Ok(c)
+    }
+
     pub fn num_pixels(&self) -> usize {
         self.width as usize * self.height as usize
     }
@@ -833,6 +854,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A resized camera sees the same world point at the same fraction of the image (the
+    /// field of view is kept), for both projections and an off-centre principal point; a
+    /// panoramic camera keeps its angles; at its own size a camera is unchanged.
+    #[test]
+    fn resized_keeps_the_field_of_view() {
+        let pose = Pose::look_at(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0),
+        )
+        .unwrap();
+        let k = Intrinsics {
+            fx: 70.0,
+            fy: 65.0,
+            cx: 30.5,
+            cy: 20.25,
+        };
+        let p = DVec3::new(0.2, -0.1, 0.3);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let cam = Camera::new(64, 48, projection, k, pose).unwrap();
+            assert_eq!(cam.resized(64, 48).unwrap(), cam);
+            let big = cam.resized(256, 96).unwrap();
+            let (u, v, z) = cam.project(p);
+            let (u2, v2, z2) = big.project(p);
+            assert!((u / 64.0 - u2 / 256.0).abs() < 1e-12, "{u} {u2}");
+            assert!((v / 48.0 - v2 / 96.0).abs() < 1e-12, "{v} {v2}");
+            assert_eq!(z, z2);
+        }
+        let pano = Camera::equirectangular(90, 30, [-180.0, 180.0], [-25.0, 15.0], pose).unwrap();
+        let half = pano.resized(45, 15).unwrap();
+        assert_eq!((half.width, half.height, half.model), (45, 15, pano.model));
+        assert!(pano.resized(0, 10).is_err());
     }
 
     #[test]

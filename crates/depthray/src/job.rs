@@ -34,7 +34,7 @@ use crate::output::{
 use crate::scene::Scene;
 use crate::stats::Stats;
 use crate::surface::SurfaceRequest;
-use crate::views::{UpAxis, ViewPreset};
+use crate::views::{UpAxis, View, ViewPreset};
 
 /// File name of the stacked `(V, H, W)` depth array.
 pub const STACK_FILE: &str = "depth.npy";
@@ -65,6 +65,68 @@ pub struct RenderJob {
     /// Also write all views stacked into [`STACK_FILE`].
     pub stack: bool,
     pub stats: bool,
+    /// Views given explicitly (those of a `cameras.json`) instead of [`RenderJob::views`]'s
+    /// fitted ones: rendered at `width` x `height`, each camera [`Camera::resized`] to it, so
+    /// `projection`, `fov_y_degrees` and `up` do not apply.
+    pub cameras: Option<Arc<ExplicitViews>>,
+}
+
+/// The views of a `cameras.json` written by depthray, in file order, every camera bit for bit
+/// as written: a render through them at their size repeats the one that wrote the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExplicitViews {
+    pub path: PathBuf,
+    pub views: Vec<View>,
+    /// The depth kind the views were rendered with.
+    pub depth: DepthKind,
+    /// The views' image size (every view of a file has the same).
+    pub width: u32,
+    pub height: u32,
+}
+
+impl ExplicitViews {
+    /// Reads `path`; a file without views, or whose views differ in size or depth kind, is an
+    /// error naming it.
+    pub fn read(path: &Path) -> Result<ExplicitViews> {
+        let records = crate::output::read_cameras_json(path)?;
+        let Some(first) = records.first() else {
+            return Err(Error::parse(path, None, "the file lists no views"));
+        };
+        let (width, height, depth) = (first.camera.width, first.camera.height, first.depth_kind);
+        if let Some(r) = records
+            .iter()
+            .find(|r| (r.camera.width, r.camera.height, r.depth_kind) != (width, height, depth))
+        {
+            return Err(Error::parse(
+                path,
+                None,
+                format!(
+                    "view {:?} is {}x{} {} but view {:?} is {width}x{height} {}: the views of \
+                     one render share a size and a depth kind",
+                    r.name,
+                    r.camera.width,
+                    r.camera.height,
+                    r.depth_kind.name(),
+                    first.name,
+                    depth.name()
+                ),
+            ));
+        }
+        let views = records
+            .into_iter()
+            .map(|r| View {
+                name: r.name,
+                camera: r.camera,
+            })
+            .collect();
+        Ok(ExplicitViews {
+            path: path.to_path_buf(),
+            views,
+            depth,
+            width,
+            height,
+        })
+    }
 }
 
 impl Default for RenderJob {
@@ -83,6 +145,7 @@ impl Default for RenderJob {
             triangle_ids: false,
             stack: false,
             stats: false,
+            cameras: None,
         }
     }
 }
@@ -111,6 +174,31 @@ impl RenderJob {
             crate::output::png16::check_fixed_scale(s)?;
         }
         Ok(())
+    }
+
+    /// The job's views of `mesh`: the explicit ones at the job's size, or the preset's fitted
+    /// to the mesh's bounding sphere.
+    pub fn views_of(&self, mesh: &Mesh) -> Result<Vec<View>> {
+        match &self.cameras {
+            Some(explicit) => explicit
+                .views
+                .iter()
+                .map(|v| {
+                    Ok(View {
+                        name: v.name.clone(),
+                        camera: v.camera.resized(self.width, self.height)?,
+                    })
+                })
+                .collect(),
+            None => self.views.cameras_up(
+                mesh,
+                self.width,
+                self.height,
+                self.projection,
+                self.fov_y_degrees,
+                self.up,
+            ),
+        }
     }
 }
 
@@ -196,14 +284,7 @@ pub fn render_instances_to_dir_until(
     job.validate()?;
     let merged = instances.merged()?;
     let mesh = merged.0.clone();
-    let cameras = job.views.cameras_up(
-        &mesh,
-        job.width,
-        job.height,
-        job.projection,
-        job.fov_y_degrees,
-        job.up,
-    )?;
+    let cameras = job.views_of(&mesh)?;
     let (w, h) = (job.width, job.height);
     crate::memory::reserve(
         &format!("a {w}x{h} view"),
