@@ -264,3 +264,96 @@ def test_bad_explicit_cameras_name_the_file(tmp_path):
     mixed.write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="mixed.json.*share a size"):
         depthray.RenderParams(cameras=mixed)
+
+
+def _two_planes():
+    """Two squares facing a camera at the origin that looks along +z: one at z = 2 covering
+    x, y in [-2, 2], one at z = 5 covering [-4.5, 4.5] (both fill a view of half-angle
+    tangent 0.8 or less)."""
+    v, f = [], []
+    for z, s in [(2.0, 2.0), (5.0, 4.5)]:
+        k = len(v)
+        v += [[-s, -s, z], [s, -s, z], [s, s, z], [-s, s, z]]
+        f += [[k, k + 1, k + 2], [k, k + 2, k + 3]]
+    return np.array(v), np.array(f)
+
+
+def test_clip_distances_cut_surfaces_away_in_every_method():
+    v, f = _two_planes()
+    mesh = depthray.Mesh(v, f)
+    far_only = depthray.Mesh(v[4:], f[2:] - 4)
+    cam = depthray.Camera(32, 32, K=[[20, 0, 16], [0, 20, 16], [0, 0, 1]],
+                          world_from_camera=np.eye(4).tolist())
+    assert (cam.near, cam.far) == (0.0, np.inf)
+    whole = depthray.render(mesh, cam, method="naive")
+    assert np.all(whole == np.float32(2.0))
+    behind = depthray.render(far_only, cam, method="naive")
+    for method in depthray.METHODS:
+        scene = depthray.Scene(mesh, method)
+        # The near plane cut away: the square behind shows, as if the first were not there.
+        cut = scene.render(cam.clipped(near=3.0), full=True)
+        assert np.array_equal(cut.depth, behind), method
+        assert np.all(cut.triangle_id >= 2), method
+        assert np.array_equal(scene.render(cam.clipped(0.5, 4.0)), whole), method
+        assert np.isinf(scene.render(cam.clipped(3.0, 4.0))).all(), method
+        assert np.isinf(scene.render(cam.clipped(near=5.5))).all(), method
+        d = scene.render(cam.clipped(near=3.0), depth="distance")
+        assert np.array_equal(d, depthray.render(far_only, cam, method="naive", depth="distance"))
+    # Panoramic: clip distances along the ray.
+    ico_v, ico_f = icosahedron()
+    ball = depthray.Mesh(ico_v * 4, ico_f)
+    pano = depthray.Camera.equirectangular(16, 8, np.eye(4).tolist())
+    assert np.isfinite(depthray.render(ball, pano.clipped(far=4.0), depth="distance")).all()
+    # The faces lie between the inradius (0.7947 of the circumradius) and the circumradius.
+    r = 4 * 0.951
+    assert np.isinf(depthray.render(ball, pano.clipped(near=r + 1e-3), depth="distance")).all()
+    assert np.isinf(depthray.render(ball, pano.clipped(far=r * 0.79), depth="distance")).all()
+
+
+def test_clip_distances_travel_with_the_camera(tmp_path):
+    import pickle
+
+    cam = depthray.Camera(8, 6, K=[[9, 0, 4], [0, 9, 3], [0, 0, 1]],
+                          world_from_camera=np.eye(4).tolist()).clipped(0.25, 7.5)
+    assert (cam.near, cam.far) == (0.25, 7.5)
+    assert pickle.loads(pickle.dumps(cam)) == cam
+    v, f = _two_planes()
+    mesh = depthray.Mesh(v, f)
+    out = depthray.render_views(mesh, [cam], return_cameras=True)
+    path = tmp_path / "cameras.json"
+    views = [{"name": "c", "index": 0, "width": 8, "height": 6, "projection": "perspective",
+              "depth_kind": "z", "K": cam.K, "world_from_camera": cam.world_from_camera,
+              "files": {}, "near": 0.25, "far": 7.5}]
+    path.write_text(json.dumps({"views": views}))
+    assert depthray.load_cameras(path) == [("c", cam)]
+    depthray.render_to_dir(mesh, tmp_path / "o", depthray.RenderParams(cameras=path))
+    doc = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    assert (doc["views"][0]["near"], doc["views"][0]["far"]) == (0.25, 7.5)
+    assert np.array_equal(np.load(tmp_path / "o" / "c.npy"), out[0][0])
+    unclipped = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    assert "near" in unclipped["views"][0]
+    for near, far in [(-1.0, 2.0), (2.0, 1.0), (float("nan"), 1.0), (np.inf, np.inf)]:
+        with pytest.raises(ValueError, match="near"):
+            cam.clipped(near, far)
+
+
+def test_from_matrices_takes_the_clip_planes():
+    view = np.eye(4)
+    persp = depthray.Camera.from_matrices(view.tolist(), _gl_perspective(np.radians(60), 1, 3.0,
+                                                                         4.5).tolist(), 32, 32)
+    assert np.isclose(persp.near, 3.0) and np.isclose(persp.far, 4.5)
+    infinite = _gl_perspective(np.radians(60), 1, 0.5, 10.0)
+    infinite[2] = [0, 0, -1, -1.0]  # the limit far -> inf: P22 = -1, P23 = -2 near
+    inf_cam = depthray.Camera.from_matrices(view.tolist(), infinite.tolist(), 32, 32)
+    assert np.isclose(inf_cam.near, 0.5) and inf_cam.far == np.inf
+    ortho = depthray.Camera.from_matrices(view.tolist(), _gl_ortho(-1, 1, -1, 1, -2, 6).tolist(),
+                                          32, 32)
+    assert ortho.near == 0.0 and np.isclose(ortho.far, 6.0)
+    # OpenGL looks along -z: the two planes mirrored behind the camera, seen through [3, 4.5].
+    v, f = _two_planes()
+    v[:, 2] *= -1
+    mirrored = depthray.Mesh(v, f)
+    assert np.isinf(depthray.render(mirrored, persp)).all()
+    deeper = depthray.Camera.from_matrices(view.tolist(), _gl_perspective(np.radians(60), 1, 3.0,
+                                                                          10.0).tolist(), 32, 32)
+    assert np.allclose(depthray.render(mirrored, deeper), 5.0, rtol=1e-6)

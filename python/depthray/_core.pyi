@@ -111,6 +111,20 @@ class Camera:
         """Row-major 4x4 world-from-camera matrix, in the OpenCV frame (also when the camera
         was made from an OpenGL pose)."""
     @property
+    def near(self) -> float:
+        """Near clip distance (``0.0``: none)."""
+    @property
+    def far(self) -> float:
+        """Far clip distance (``inf``: none)."""
+    def clipped(self, near: float = 0.0, far: float = ...) -> "Camera":
+        """This camera with clip distances: only surfaces with ``near <= t <= far`` are seen,
+        ``t`` being the z depth for pinhole cameras (OpenGL's near and far planes) and the
+        distance along the ray for panoramic ones; what lies nearer or farther is cut away and
+        what is behind it shows. ``0 <= near < far`` (``far`` may be ``inf``), else
+        ``ValueError``. A clipped view is traced by ray queries (``naive``'s hits with the clip
+        interval, bit for bit) whatever the scene's method. :meth:`from_matrices` takes the
+        clip distances from the projection matrix."""
+    @property
     def model(self) -> str:
         """``"pinhole"``, ``"equirectangular"`` or ``"fisheye"``."""
     @staticmethod
@@ -121,7 +135,8 @@ class Camera:
         """A camera from OpenGL 4x4 matrices as pyrender, trimesh and Blender give them:
         ``view`` camera-from-world (OpenGL frame), ``projection`` perspective
         (``gluPerspective`` / ``glFrustum`` form) or orthographic (``glOrtho``). Its near and
-        far planes are not used."""
+        far planes become the camera's clip distances (:meth:`clipped`; an infinite far plane
+        stays infinite, an orthographic near plane behind the camera is taken as 0)."""
     @staticmethod
     def equirectangular(
         width: int, height: int, world_from_camera: Sequence[Sequence[float]],

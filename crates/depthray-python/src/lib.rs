@@ -483,9 +483,25 @@ impl Camera {
     fn world_from_camera(&self) -> Vec<Vec<f64>> {
         mat4(self.0.pose.matrix())
     }
+    /// Near clip distance (0 = none).
+    #[getter]
+    fn near(&self) -> f64 {
+        self.0.near
+    }
+    /// Far clip distance (inf = none).
+    #[getter]
+    fn far(&self) -> f64 {
+        self.0.far
+    }
+    /// This camera with clip distances: surfaces nearer than `near` or farther than `far`
+    /// (z depth for pinhole cameras, distance for panoramic ones) are cut away.
+    #[pyo3(signature = (near=0.0, far=f64::INFINITY))]
+    fn clipped(&self, near: f64, far: f64) -> PyResult<Camera> {
+        Ok(Camera(self.0.with_clip(near, far).map_err(err)?))
+    }
 
     /// Pickles as `_camera(width, height, fx, fy, cx, cy, world_from_camera, projection,
-    /// model, angles)`, which rebuilds the same camera bit for bit, every model.
+    /// model, angles, (near, far))`, which rebuilds the same camera bit for bit, every model.
     #[allow(clippy::type_complexity)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
@@ -511,6 +527,7 @@ impl Camera {
             c.projection.name(),
             c.model.name(),
             angles,
+            (c.near, c.far),
         )
             .into_pyobject(py)?;
         let rebuild = py.import("depthray._core")?.getattr("_camera")?;
@@ -545,17 +562,26 @@ impl Camera {
     }
 
     fn __repr__(&self) -> String {
-        let k = self.0.intrinsics;
+        let (c, k) = (&self.0, self.0.intrinsics);
+        let model = if c.model.is_panoramic() {
+            c.model.name()
+        } else {
+            c.projection.name()
+        };
+        let clip = if c.is_clipped() {
+            format!(", near={}, far={}", c.near, c.far)
+        } else {
+            String::new()
+        };
         format!(
-            "Camera({}x{}, {}, fx={:.3}, fy={:.3}, cx={:.3}, cy={:.3}, eye={:?})",
-            self.0.width,
-            self.0.height,
-            self.0.projection.name(),
+            "Camera({}x{}, {model}, fx={:.3}, fy={:.3}, cx={:.3}, cy={:.3}, eye={:?}{clip})",
+            c.width,
+            c.height,
             k.fx,
             k.fy,
             k.cx,
             k.cy,
-            self.0.pose.center.to_array()
+            c.pose.center.to_array()
         )
     }
 }
@@ -1183,6 +1209,7 @@ fn _camera(
     projection: &str,
     model: &str,
     angles: Vec<f64>,
+    clip: (f64, f64),
 ) -> PyResult<Camera> {
     let pose = Pose::from_matrix(to_mat4(world_from_camera)?).map_err(err)?;
     let proj = Projection::parse(projection).map_err(err)?;
@@ -1201,7 +1228,7 @@ fn _camera(
             )))
         }
     };
-    Ok(Camera(c))
+    Ok(Camera(c.with_clip(clip.0, clip.1).map_err(err)?))
 }
 
 /// `RenderParams(**kwargs)`: the unpickler of [`RenderParams`].

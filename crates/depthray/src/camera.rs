@@ -198,6 +198,12 @@ pub struct Camera {
     pub pose: Pose,
     /// How a pixel maps to a ray.
     pub model: Model,
+    /// Clip distances: only surfaces with `near <= t <= far` are seen, where `t` is the z
+    /// depth for pinhole cameras (OpenGL's near and far planes) and the distance along the ray
+    /// for panoramic ones; nearer and farther surfaces are cut away (what lies behind them
+    /// shows). `0` and `inf` (the default) clip nothing. See [`Camera::with_clip`].
+    pub near: f64,
+    pub far: f64,
 }
 
 /// How a pixel maps to a ray. Every model uses the OpenCV camera frame (x right, y down,
@@ -411,7 +417,28 @@ impl Camera {
             intrinsics,
             pose,
             model: Model::Pinhole,
+            near: 0.0,
+            far: f64::INFINITY,
         })
+    }
+
+    /// This camera with clip distances `near` and `far` (see [`Camera::near`]): `0 <= near <
+    /// far`, `near` finite, `far` possibly infinite.
+    pub fn with_clip(mut self, near: f64, far: f64) -> Result<Camera> {
+        if !(near >= 0.0 && near.is_finite() && far > near) {
+            return Err(Error::arg(format!(
+                "clip distances need 0 <= near < far with a finite near, got near={near} \
+                 far={far}"
+            )));
+        }
+        self.near = near;
+        self.far = far;
+        Ok(self)
+    }
+
+    /// Whether the clip distances cut anything away.
+    pub fn is_clipped(&self) -> bool {
+        self.near > 0.0 || self.far < f64::INFINITY
     }
 
     /// An equirectangular (spherical, LiDAR range image) camera: see [`Model`]. Angles in
@@ -489,7 +516,10 @@ impl Camera {
     /// The image spans NDC `[-1, 1]` on both axes, NDC y up = row 0: with `P` the projection,
     /// perspective `fx = P00 W/2`, `cx = (1 - P02) W/2`, `fy = P11 H/2`, `cy = (1 + P12) H/2`;
     /// orthographic `fx = P00 W/2`, `cx = (1 + P03) W/2`, `fy = P11 H/2`, `cy = (1 - P13) H/2`.
-    /// The near and far planes of `projection` are not used: depthray does not clip by depth.
+    /// The near and far planes of `projection` become the camera's clip distances
+    /// ([`Camera::with_clip`]): perspective `near = P23 / (P22 - 1)`, `far = P23 / (P22 + 1)`
+    /// (infinite when `P22 = -1`); orthographic `near = (P23 + 1) / P22`, `far = (P23 - 1) /
+    /// P22`, a negative near taken as 0 (rays start on the camera's z = 0 plane).
     pub fn from_opengl_matrices(
         view: [[f64; 4]; 4],
         projection: [[f64; 4]; 4],
@@ -518,14 +548,19 @@ impl Camera {
         let pose = Pose::from_opengl_matrix(inv)?;
         let p = projection;
         let (w, h) = (width as f64, height as f64);
-        let (projection, k) = if p[3] == [0.0, 0.0, -1.0, 0.0] {
+        let (projection, k, near, far) = if p[3] == [0.0, 0.0, -1.0, 0.0] {
             let k = Intrinsics {
                 fx: p[0][0] * w / 2.0,
                 fy: p[1][1] * h / 2.0,
                 cx: (1.0 - p[0][2]) * w / 2.0,
                 cy: (1.0 + p[1][2]) * h / 2.0,
             };
-            (Projection::Perspective, k)
+            let far = if p[2][2] == -1.0 {
+                f64::INFINITY
+            } else {
+                p[2][3] / (p[2][2] + 1.0)
+            };
+            (Projection::Perspective, k, p[2][3] / (p[2][2] - 1.0), far)
         } else if p[3] == [0.0, 0.0, 0.0, 1.0] {
             let k = Intrinsics {
                 fx: p[0][0] * w / 2.0,
@@ -533,7 +568,8 @@ impl Camera {
                 cx: (1.0 + p[0][3]) * w / 2.0,
                 cy: (1.0 - p[1][3]) * h / 2.0,
             };
-            (Projection::Orthographic, k)
+            let near = ((p[2][3] + 1.0) / p[2][2]).max(0.0);
+            (Projection::Orthographic, k, near, (p[2][3] - 1.0) / p[2][2])
         } else {
             return Err(Error::arg(format!(
                 "projection matrix: the last row must be 0 0 -1 0 (perspective) or 0 0 0 1 \
@@ -547,7 +583,9 @@ impl Camera {
                 "projection matrix: skewed projections are not supported (P01, P10 = {skew:?})"
             )));
         }
-        Camera::new(width, height, projection, k, pose)
+        Camera::new(width, height, projection, k, pose)?
+            .with_clip(near, far)
+            .map_err(|e| Error::arg(format!("projection matrix: {e}")))
     }
 
     /// Orthographic camera showing the camera-frame rectangle `x in [left, right]`,
@@ -632,7 +670,7 @@ impl Camera {
         };
         let mut c = Camera::new(width, height, self.projection, scaled, self.pose)?;
         c.model = self.model;
-        Ok(c)
+        c.with_clip(self.near, self.far)
     }
 
     pub fn num_pixels(&self) -> usize {
@@ -693,6 +731,7 @@ impl Camera {
         }
         let mut local = Camera::new(c.width, c.height, c.projection, c.intrinsics, c.pose)?;
         local.model = self.model;
+        (local.near, local.far) = (self.near, self.far);
         Ok(local)
     }
 

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::image::{DepthImage, DepthKind};
 use crate::mesh::Mesh;
 use crate::methods::auto::Plan;
+use crate::methods::interface::hit_depth;
 use crate::methods::{Method, RenderOptions, Rendered, Renderer};
 use crate::stats::Stats;
 
@@ -76,8 +77,8 @@ impl Scene {
             &format!("a {}x{} view", camera.width, camera.height),
             crate::memory::render_bytes(camera.width, camera.height),
         )?;
-        if camera.model.is_panoramic() {
-            return self.render_panoramic(camera, opts);
+        if camera.model.is_panoramic() || camera.is_clipped() {
+            return self.render_by_rays(camera, opts);
         }
         // Every render goes through the mesh's frame (see [`crate::frame`]): the camera
         // mapped into it once, the depths mapped back; no method sees world coordinates.
@@ -90,20 +91,24 @@ impl Scene {
         Ok(out)
     }
 
-    /// A panoramic camera ([`crate::camera::Model`]): its rays through the ray query (the BVH,
-    /// one ray at a time, `naive`'s hits bit for bit). Methods that need a pinhole projection
-    /// (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse; `auto` uses the ray
-    /// query whatever it resolved to. Depth is `distance` only.
-    fn render_panoramic(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
+    /// A panoramic camera ([`crate::camera::Model`]) or a clipped one ([`Camera::near`]): its
+    /// rays through the ray query (the BVH, one ray at a time, `naive`'s hits bit for bit)
+    /// with the camera's clip distances as the ray interval (camera-frame z of 1 for pinhole
+    /// rays, so a pinhole camera clips in z). For panoramic cameras the methods that need a
+    /// pinhole projection (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse and
+    /// depth is `distance` only; a clipped pinhole view is traced this way whatever the
+    /// scene's method.
+    fn render_by_rays(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
         let model = camera.model.name();
-        if !matches!(self.requested, Method::Naive | Method::Bvh | Method::Auto) {
+        let panoramic = camera.model.is_panoramic();
+        if panoramic && !matches!(self.requested, Method::Naive | Method::Bvh | Method::Auto) {
             return Err(Error::arg(format!(
                 "method {} needs a pinhole (perspective or orthographic) camera; a {model} \
                  camera renders with naive, bvh or auto",
                 self.requested.name()
             )));
         }
-        if opts.depth != DepthKind::Distance {
+        if panoramic && opts.depth != DepthKind::Distance {
             return Err(Error::arg(format!(
                 "depth kind {:?} is not defined for a {model} camera; use depth \"distance\"",
                 opts.depth.name()
@@ -119,9 +124,14 @@ impl Scene {
             .collect();
         let o: Vec<[f64; 3]> = traced.iter().map(|&i| origins[i]).collect();
         let d: Vec<[f64; 3]> = traced.iter().map(|&i| dirs[i]).collect();
-        let hits = self.ray_query().cast(&o, &d, 0.0, f64::INFINITY)?;
+        let hits = self.ray_query().cast(&o, &d, camera.near, camera.far)?;
         for (k, &i) in traced.iter().enumerate() {
-            image.depth[i] = hits.t[k];
+            let (u, v) = ((i % w) as u32, (i / w) as u32);
+            image.depth[i] = if panoramic || !hits.t[k].is_finite() {
+                hits.t[k]
+            } else {
+                hit_depth(opts.depth, hits.t[k], || camera.distance_per_z(u, v))
+            };
             image.triangle_id[i] = hits.triangle[k];
         }
         let stats = Stats {

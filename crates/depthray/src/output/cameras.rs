@@ -164,6 +164,11 @@ struct ViewJson {
     elevation_radians: Option<[f64; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     fov_radians: Option<f64>,
+    /// Clip distances ([`Camera::near`]); absent when they clip nothing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    near: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    far: Option<f64>,
     files: ViewFiles,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     png16_scale: Option<f64>,
@@ -198,6 +203,8 @@ impl ViewJson {
                 Model::Fisheye { fov } => Some(fov),
                 _ => None,
             },
+            near: (c.near > 0.0).then_some(c.near),
+            far: c.far.is_finite().then_some(c.far),
             files: r.files.clone(),
             png16_scale: r.png16.map(|e| e.scale),
             png16_offset: r.png16.map(|e| e.offset),
@@ -237,6 +244,9 @@ impl ViewJson {
             self.fov_radians,
         )
         .map_err(what)?;
+        let camera = camera
+            .with_clip(self.near.unwrap_or(0.0), self.far.unwrap_or(f64::INFINITY))
+            .map_err(|e| what(e.to_string()))?;
         let png16 = match (self.png16_scale, self.png16_offset) {
             (Some(scale), Some(offset)) => Some(PngEncoding {
                 scale,
