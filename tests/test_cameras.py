@@ -357,3 +357,42 @@ def test_from_matrices_takes_the_clip_planes():
     deeper = depthray.Camera.from_matrices(view.tolist(), _gl_perspective(np.radians(60), 1, 3.0,
                                                                           10.0).tolist(), 32, 32)
     assert np.allclose(depthray.render(mirrored, deeper), 5.0, rtol=1e-6)
+
+
+def test_lidar_rays_are_an_equirectangular_cameras_rows_at_the_beam_elevations():
+    pose = depthray.Camera.look_at_pose([0.5, 0.2, -0.3], [1, 0.4, 2], [0, 1, 0])
+    rows, width = 8, 24
+    pano = depthray.Camera.equirectangular(width, rows, pose, azimuth_range=(-90, 270),
+                                           elevation_range=(-25, 15))
+    # The equirectangular camera's row elevations, top row first.
+    elevations = 15 - (np.arange(rows) + 0.5) * 40 / rows
+    o, d = depthray.lidar_rays(pose, elevations.tolist(), width, azimuth_range=(-90, 270))
+    po, pd = pano.rays()
+    assert o.shape == d.shape == (rows, width, 3)
+    assert np.array_equal(o, po) and np.allclose(d, pd, atol=1e-12)
+    assert np.allclose(np.linalg.norm(d, axis=2), 1.0)
+
+
+def test_lidar_range_image_of_a_ground_plane_and_a_ring_of_walls():
+    """A sensor 2 m above a ground plane (y up in the world: OpenGL-style pose), beams at
+    -30..+10 degrees: downward beams hit the ground at 2 / sin(-el); upward ones miss."""
+    ground = depthray.Mesh(np.array([[-50, 0, -50], [50, 0, -50], [50, 0, 50], [-50, 0, 50]],
+                                    float), np.array([[0, 1, 2], [0, 2, 3]]))
+    sensor = np.eye(4)
+    sensor[1, 3] = 2.0  # OpenGL camera frame: y up, looking along -z
+    elevations = [-30.0, -20.0, -10.0, 5.0, 10.0]
+    o, d = depthray.lidar_rays(sensor.tolist(), elevations, 36, opengl=True)
+    hits = depthray.Scene(ground, "bvh").cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
+    rng = hits.t.reshape(len(elevations), 36)
+    for i, el in enumerate(elevations):
+        if el < 0:
+            assert np.allclose(rng[i], 2 / np.sin(np.radians(-el)), rtol=1e-5), el
+        else:
+            assert np.isinf(rng[i]).all(), el
+    eye = np.eye(4).tolist()
+    for args, words in [(([], 8), "beam elevations"), (([95.0], 8), "within"),
+                        (([float("nan")], 8), "within"), (([0.0], 0), "steps")]:
+        with pytest.raises(ValueError, match=words):
+            depthray.lidar_rays(eye, *args)
+    with pytest.raises(ValueError, match="azimuth"):
+        depthray.lidar_rays(eye, [0.0], 8, azimuth_range=(10, -10))

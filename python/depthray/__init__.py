@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._core import Camera, Mesh, RenderParams, __version__
+from ._core import Camera, Mesh, RenderParams, __version__, lidar_rays
 from .api import (DEFAULT_METHOD, MESH_SUFFIXES, METHODS, OUTPUTS, RenderResult, Scene, Stats,
                   as_mesh, depth_to_points, example_mesh_path, load_cameras, load_mesh,
                   load_scene, render, render_to_dir, render_views, view_cameras)
@@ -48,6 +48,7 @@ __all__ = [
     "batch",
     "example_mesh_path",
     "iter_views",
+    "lidar_rays",
     "load_cameras",
     "load_mesh",
     "load_scene",

@@ -227,6 +227,17 @@ OUTPUTS: List[str]
 
 
 def load_cameras(path: Union[str, PathLike[str]]) -> List[Tuple[str, Camera]]: ...
+def lidar_rays(
+    world_from_sensor: Sequence[Sequence[float]], elevations: Sequence[float], steps: int,
+    azimuth_range: Tuple[float, float] = (-180.0, 180.0), opengl: bool = False,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The rays of a spinning LiDAR: ``(origins, directions)``, each ``(beams, steps, 3)``
+    float64, world frame, unit directions. Row ``i`` is the beam at ``elevations[i]``
+    (degrees, in the order given, each within [-90, 90]); column ``u`` looks at azimuth
+    ``az0 + (u + 0.5) (az1 - az0) / steps`` (degrees; 0 = the sensor's optical axis, growing to
+    the right), as :meth:`Camera.equirectangular`'s columns do. ``Scene.cast_rays`` of them
+    gives the range image: ``hits.t.reshape(beams, steps)`` (``inf`` = no return). Bad
+    elevations, ranges or step counts raise ``ValueError`` naming them."""
 def load_mesh(path: Union[str, PathLike[str]], max_triangles: Optional[int] = None) -> Tuple[Mesh, Dict[str, object]]:
     """Loads a mesh file: ``(mesh, report)``, the report saying what the loader fixed. See
     ``depthray.load_mesh``."""

@@ -586,6 +586,31 @@ impl Camera {
     }
 }
 
+/// A spinning LiDAR's rays (see `depthray::camera::lidar_rays`): `(origins, directions)`,
+/// each (beams, steps, 3) float64, world frame, unit directions.
+#[pyfunction]
+#[pyo3(signature = (world_from_sensor, elevations, steps, azimuth_range=(-180.0, 180.0),
+                    opengl=false))]
+#[allow(clippy::type_complexity)]
+fn lidar_rays<'py>(
+    py: Python<'py>,
+    world_from_sensor: Vec<Vec<f64>>,
+    elevations: Vec<f64>,
+    steps: u32,
+    azimuth_range: (f64, f64),
+    opengl: bool,
+) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>)> {
+    let pose = pose_of(world_from_sensor, opengl)?;
+    let a = [azimuth_range.0, azimuth_range.1];
+    let (o, d) = depthray::camera::lidar_rays(&pose, &elevations, a, steps).map_err(err)?;
+    let shape = [elevations.len(), steps as usize, 3];
+    let flat = |v: Vec<[f64; 3]>| v.into_iter().flatten().collect::<Vec<f64>>();
+    Ok((
+        flat(o).into_pyarray(py).reshape(shape)?,
+        flat(d).into_pyarray(py).reshape(shape)?,
+    ))
+}
+
 /// The cameras of `params` for a mesh (the preset's fitted to it, or the explicit ones at
 /// the parameters' size): a list of `(name, Camera)`.
 #[pyfunction]
@@ -1332,6 +1357,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_camera, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(load_cameras, m)?)?;
+    m.add_function(wrap_pyfunction!(lidar_rays, m)?)?;
     m.add_function(wrap_pyfunction!(view_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(render_to_dir, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;

@@ -184,6 +184,76 @@ impl Pose {
     pub fn world_from_camera(&self, p: DVec3) -> DVec3 {
         self.center + self.x_axis * p.x + self.y_axis * p.y + self.z_axis * p.z
     }
+
+    /// A camera-frame direction in world coordinates.
+    #[inline]
+    pub fn world_direction(&self, d: DVec3) -> DVec3 {
+        self.x_axis * d.x + self.y_axis * d.y + self.z_axis * d.z
+    }
+}
+
+/// The camera-frame unit direction at azimuth `az` and elevation `el` (radians), as
+/// [`Model::Equirectangular`] defines them: `(cos el sin az, -sin el, cos el cos az)`.
+#[inline]
+fn spherical_direction(az: f64, el: f64) -> DVec3 {
+    DVec3::new(el.cos() * az.sin(), -el.sin(), el.cos() * az.cos())
+}
+
+/// Checks an azimuth range in degrees: `min < max` within `[-360, 360]`, spanning at most 360.
+fn check_azimuth(azimuth_degrees: [f64; 2]) -> Result<()> {
+    let [a0, a1] = azimuth_degrees;
+    if !(a0 < a1 && a1 - a0 <= 360.0 && a0 >= -360.0 && a1 <= 360.0) {
+        return Err(Error::arg(format!(
+            "azimuth range must be min < max within [-360, 360] degrees spanning at most 360, \
+             got {azimuth_degrees:?}"
+        )));
+    }
+    Ok(())
+}
+
+/// The rays of a spinning LiDAR at `pose`: one row per beam, at `elevations_degrees` in the
+/// order given (row 0 first; each within `[-90, 90]`), and `steps` columns spanning
+/// `azimuth_degrees` as an equirectangular camera's columns do (column `u` at azimuth
+/// `az0 + (u + 0.5) (az1 - az0) / steps`, 0 = the sensor's +z, growing towards +x; elevation
+/// growing towards -y: see [`Model`]). Row-major origins (all the sensor's centre) and unit
+/// directions, world frame, for [`crate::query`]'s casts: the hits' `t` is the range.
+pub fn lidar_rays(
+    pose: &Pose,
+    elevations_degrees: &[f64],
+    azimuth_degrees: [f64; 2],
+    steps: u32,
+) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+    check_azimuth(azimuth_degrees)?;
+    let beams = elevations_degrees.len();
+    if beams == 0 || beams > MAX_IMAGE_SIDE as usize {
+        return Err(Error::arg(format!(
+            "a LiDAR needs 1..={MAX_IMAGE_SIDE} beam elevations, got {beams}"
+        )));
+    }
+    if let Some(e) = elevations_degrees
+        .iter()
+        .find(|e| !(**e >= -90.0 && **e <= 90.0))
+    {
+        return Err(Error::arg(format!(
+            "beam elevations must lie within [-90, 90] degrees, got {e}"
+        )));
+    }
+    if steps == 0 || steps > MAX_IMAGE_SIDE {
+        return Err(Error::arg(format!(
+            "azimuth steps must be in 1..={MAX_IMAGE_SIDE}, got {steps}"
+        )));
+    }
+    let [a0, a1] = azimuth_degrees.map(f64::to_radians);
+    let n = beams * steps as usize;
+    let origins = vec![pose.center.to_array(); n];
+    let mut dirs = Vec::with_capacity(n);
+    for el in elevations_degrees.iter().map(|e| e.to_radians()) {
+        for u in 0..steps {
+            let az = a0 + (u as f64 + 0.5) * (a1 - a0) / steps as f64;
+            dirs.push(pose.world_direction(spherical_direction(az, el)).to_array());
+        }
+    }
+    Ok((origins, dirs))
 }
 
 /// A camera: size, projection, intrinsics and pose. See the module docs for the conventions.
@@ -451,16 +521,13 @@ impl Camera {
         elevation_degrees: [f64; 2],
         pose: Pose,
     ) -> Result<Camera> {
+        check_azimuth(azimuth_degrees)?;
         let [a0, a1] = azimuth_degrees;
         let [e0, e1] = elevation_degrees;
-        if !(a0 < a1 && a1 - a0 <= 360.0 && a0 >= -360.0 && a1 <= 360.0) {
-            return Err(Error::arg(format!(
-                "azimuth range must be min < max within [-360, 360] degrees spanning at most                  360, got {azimuth_degrees:?}"
-            )));
-        }
         if !(e0 < e1 && e0 >= -90.0 && e1 <= 90.0) {
             return Err(Error::arg(format!(
-                "elevation range must be min < max within [-90, 90] degrees, got                  {elevation_degrees:?}"
+                "elevation range must be min < max within [-90, 90] degrees, got \
+                 {elevation_degrees:?}"
             )));
         }
         let mut c = Camera::perspective_fov(width, height, 90.0, pose)?;
@@ -710,7 +777,7 @@ impl Camera {
     pub fn ray_f64(&self, u: u32, v: u32) -> (DVec3, DVec3) {
         let p = &self.pose;
         if let Some(d) = self.panoramic_direction(u, v) {
-            return (p.center, p.x_axis * d.x + p.y_axis * d.y + p.z_axis * d.z);
+            return (p.center, p.world_direction(d));
         }
         let (xc, yc) = self.pixel_to_camera_xy(u, v);
         match self.projection {
@@ -745,11 +812,7 @@ impl Camera {
             Model::Equirectangular { azimuth, elevation } => {
                 let az = azimuth[0] + x * (azimuth[1] - azimuth[0]) / w;
                 let el = elevation[1] - y * (elevation[1] - elevation[0]) / h;
-                Some(DVec3::new(
-                    el.cos() * az.sin(),
-                    -el.sin(),
-                    el.cos() * az.cos(),
-                ))
+                Some(spherical_direction(az, el))
             }
             Model::Fisheye { fov } => {
                 let (dx, dy) = (x - 0.5 * w, y - 0.5 * h);
