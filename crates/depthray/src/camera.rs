@@ -217,6 +217,7 @@ fn check_azimuth(azimuth_degrees: [f64; 2]) -> Result<()> {
 /// `az0 + (u + 0.5) (az1 - az0) / steps`, 0 = the sensor's +z, growing towards +x; elevation
 /// growing towards -y: see [`Model`]). Row-major origins (all the sensor's centre) and unit
 /// directions, world frame, for [`crate::query`]'s casts: the hits' `t` is the range.
+#[allow(clippy::type_complexity)]
 pub fn lidar_rays(
     pose: &Pose,
     elevations_degrees: &[f64],
