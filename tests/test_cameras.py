@@ -185,3 +185,214 @@ def test_camera_takes_K_as_well_as_fx_fy_cx_cy():
         depthray.Camera(64, 48, fx=50, world_from_camera=pose)
     with pytest.raises(TypeError, match="world_from_camera"):
         depthray.Camera(64, 48, K=K.tolist())
+
+
+def _stems(folder):
+    return sorted(p.name for p in folder.glob("*.npy"))
+
+
+def test_render_cameras_json_repeats_the_views_bit_for_bit(tmp_path):
+    """`depthray render --cameras` renders exactly the views of an earlier cameras.json; at
+    another size each view keeps its field of view; other outputs can be asked for."""
+    from depthray.cli import main
+
+    spot = str(depthray.example_mesh_path())
+    assert main(["render", spot, "--views", "icosahedron", "--size", "40x24", "--format", "npy",
+                 "--projection", "orthographic", "-o", str(tmp_path / "a")]) == 0
+    first = tmp_path / "a" / "cameras.json"
+    assert main(["render", spot, "--cameras", str(first), "--format", "npy,mask",
+                 "-o", str(tmp_path / "b")]) == 0
+    stems = _stems(tmp_path / "a")
+    assert len(stems) == 12 and stems == _stems(tmp_path / "b")
+    for s in stems:
+        a, b = np.load(tmp_path / "a" / s), np.load(tmp_path / "b" / s)
+        assert a.tobytes() == b.tobytes(), s
+    assert depthray.load_cameras(tmp_path / "b" / "cameras.json") == depthray.load_cameras(first)
+    # Twice the size: the same silhouette, sampled twice as finely (the camera is resized,
+    # not refitted: the hit fraction stays within sampling error).
+    assert main(["render", spot, "--cameras", str(first), "--size", "80x48", "--format", "npy",
+                 "-o", str(tmp_path / "c")]) == 0
+    for s in stems:
+        a, c = np.load(tmp_path / "a" / s), np.load(tmp_path / "c" / s)
+        assert c.shape == (48, 80)
+        assert abs(np.isfinite(a).mean() - np.isfinite(c).mean()) < 0.05, s
+    for (_, ca), (_, cc) in zip(depthray.load_cameras(first),
+                                depthray.load_cameras(tmp_path / "c" / "cameras.json")):
+        assert cc.world_from_camera == ca.world_from_camera
+        assert np.allclose(np.array(cc.K)[:2], np.array(ca.K)[:2] * 2)
+
+
+def test_explicit_cameras_in_params_keep_their_model_and_depth_kind(tmp_path):
+    v, f = icosahedron()
+    mesh = depthray.Mesh(v * 4, f)
+    pano = depthray.Camera.equirectangular(32, 16, np.eye(4).tolist(),
+                                           elevation_range=(-25, 15))
+    path = tmp_path / "cameras.json"
+    views = [{"name": "lidar", "index": 0, "width": 32, "height": 16,
+              "projection": "perspective", "depth_kind": "distance", "K": pano.K,
+              "world_from_camera": pano.world_from_camera, "files": {},
+              "model": "equirectangular", "azimuth_radians": [-np.pi, np.pi],
+              "elevation_radians": [np.radians(-25), np.radians(15)]}]
+    path.write_text(json.dumps({"views": views}))
+    p = depthray.RenderParams(cameras=path)
+    assert (p.size, p.depth, p.views, p.cameras) == ((32, 16), "distance", None, str(path))
+    assert depthray.RenderParams(**p.as_dict()) == p
+    import pickle
+
+    assert pickle.loads(pickle.dumps(p)) == p
+    stack = depthray.render_views(mesh, params=p)
+    want = depthray.Scene(mesh, "bvh").render(pano, depth="distance")
+    assert stack.shape == (1, 16, 32) and np.array_equal(stack[0], want)
+    depthray.render_to_dir(mesh, tmp_path / "o", p)
+    assert np.array_equal(np.load(tmp_path / "o" / "lidar.npy"), want)
+
+
+def test_bad_explicit_cameras_name_the_file(tmp_path):
+    with pytest.raises(ValueError, match="exclusive"):
+        depthray.RenderParams(views="cube", cameras=tmp_path / "x.json")
+    with pytest.raises(OSError):
+        depthray.RenderParams(cameras=tmp_path / "missing.json")
+    empty = tmp_path / "empty.json"
+    empty.write_text(json.dumps({"views": []}))
+    with pytest.raises(ValueError, match="empty.json.*no views"):
+        depthray.RenderParams(cameras=empty)
+    mesh = depthray.load_mesh(depthray.example_mesh_path())
+    depthray.render_to_dir(mesh, tmp_path / "o", views="cube", size=(16, 12))
+    doc = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    doc["views"][1]["width"] = 17
+    mixed = tmp_path / "mixed.json"
+    mixed.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="mixed.json.*share a size"):
+        depthray.RenderParams(cameras=mixed)
+
+
+def _two_planes():
+    """Two squares facing a camera at the origin that looks along +z: one at z = 2 covering
+    x, y in [-2, 2], one at z = 5 covering [-4.5, 4.5] (both fill a view of half-angle
+    tangent 0.8 or less)."""
+    v, f = [], []
+    for z, s in [(2.0, 2.0), (5.0, 4.5)]:
+        k = len(v)
+        v += [[-s, -s, z], [s, -s, z], [s, s, z], [-s, s, z]]
+        f += [[k, k + 1, k + 2], [k, k + 2, k + 3]]
+    return np.array(v), np.array(f)
+
+
+def test_clip_distances_cut_surfaces_away_in_every_method():
+    v, f = _two_planes()
+    mesh = depthray.Mesh(v, f)
+    far_only = depthray.Mesh(v[4:], f[2:] - 4)
+    cam = depthray.Camera(32, 32, K=[[20, 0, 16], [0, 20, 16], [0, 0, 1]],
+                          world_from_camera=np.eye(4).tolist())
+    assert (cam.near, cam.far) == (0.0, np.inf)
+    whole = depthray.render(mesh, cam, method="naive")
+    assert np.all(whole == np.float32(2.0))
+    behind = depthray.render(far_only, cam, method="naive")
+    for method in depthray.METHODS:
+        scene = depthray.Scene(mesh, method)
+        # The near plane cut away: the square behind shows, as if the first were not there.
+        cut = scene.render(cam.clipped(near=3.0), full=True)
+        assert np.array_equal(cut.depth, behind), method
+        assert np.all(cut.triangle_id >= 2), method
+        assert np.array_equal(scene.render(cam.clipped(0.5, 4.0)), whole), method
+        assert np.isinf(scene.render(cam.clipped(3.0, 4.0))).all(), method
+        assert np.isinf(scene.render(cam.clipped(near=5.5))).all(), method
+        d = scene.render(cam.clipped(near=3.0), depth="distance")
+        assert np.array_equal(d, depthray.render(far_only, cam, method="naive", depth="distance"))
+    # Panoramic: clip distances along the ray.
+    ico_v, ico_f = icosahedron()
+    ball = depthray.Mesh(ico_v * 4, ico_f)
+    pano = depthray.Camera.equirectangular(16, 8, np.eye(4).tolist())
+    assert np.isfinite(depthray.render(ball, pano.clipped(far=4.0), depth="distance")).all()
+    # The faces lie between the inradius (0.7947 of the circumradius) and the circumradius.
+    r = 4 * 0.951
+    assert np.isinf(depthray.render(ball, pano.clipped(near=r + 1e-3), depth="distance")).all()
+    assert np.isinf(depthray.render(ball, pano.clipped(far=r * 0.79), depth="distance")).all()
+
+
+def test_clip_distances_travel_with_the_camera(tmp_path):
+    import pickle
+
+    cam = depthray.Camera(8, 6, K=[[9, 0, 4], [0, 9, 3], [0, 0, 1]],
+                          world_from_camera=np.eye(4).tolist()).clipped(0.25, 7.5)
+    assert (cam.near, cam.far) == (0.25, 7.5)
+    assert pickle.loads(pickle.dumps(cam)) == cam
+    v, f = _two_planes()
+    mesh = depthray.Mesh(v, f)
+    out = depthray.render_views(mesh, [cam], return_cameras=True)
+    path = tmp_path / "cameras.json"
+    views = [{"name": "c", "index": 0, "width": 8, "height": 6, "projection": "perspective",
+              "depth_kind": "z", "K": cam.K, "world_from_camera": cam.world_from_camera,
+              "files": {}, "near": 0.25, "far": 7.5}]
+    path.write_text(json.dumps({"views": views}))
+    assert depthray.load_cameras(path) == [("c", cam)]
+    depthray.render_to_dir(mesh, tmp_path / "o", depthray.RenderParams(cameras=path))
+    doc = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    assert (doc["views"][0]["near"], doc["views"][0]["far"]) == (0.25, 7.5)
+    assert np.array_equal(np.load(tmp_path / "o" / "c.npy"), out[0][0])
+    unclipped = json.loads((tmp_path / "o" / "cameras.json").read_text())
+    assert "near" in unclipped["views"][0]
+    for near, far in [(-1.0, 2.0), (2.0, 1.0), (float("nan"), 1.0), (np.inf, np.inf)]:
+        with pytest.raises(ValueError, match="near"):
+            cam.clipped(near, far)
+
+
+def test_from_matrices_takes_the_clip_planes():
+    view = np.eye(4)
+    persp = depthray.Camera.from_matrices(view.tolist(), _gl_perspective(np.radians(60), 1, 3.0,
+                                                                         4.5).tolist(), 32, 32)
+    assert np.isclose(persp.near, 3.0) and np.isclose(persp.far, 4.5)
+    infinite = _gl_perspective(np.radians(60), 1, 0.5, 10.0)
+    infinite[2] = [0, 0, -1, -1.0]  # the limit far -> inf: P22 = -1, P23 = -2 near
+    inf_cam = depthray.Camera.from_matrices(view.tolist(), infinite.tolist(), 32, 32)
+    assert np.isclose(inf_cam.near, 0.5) and inf_cam.far == np.inf
+    ortho = depthray.Camera.from_matrices(view.tolist(), _gl_ortho(-1, 1, -1, 1, -2, 6).tolist(),
+                                          32, 32)
+    assert ortho.near == 0.0 and np.isclose(ortho.far, 6.0)
+    # OpenGL looks along -z: the two planes mirrored behind the camera, seen through [3, 4.5].
+    v, f = _two_planes()
+    v[:, 2] *= -1
+    mirrored = depthray.Mesh(v, f)
+    assert np.isinf(depthray.render(mirrored, persp)).all()
+    deeper = depthray.Camera.from_matrices(view.tolist(), _gl_perspective(np.radians(60), 1, 3.0,
+                                                                          10.0).tolist(), 32, 32)
+    assert np.allclose(depthray.render(mirrored, deeper), 5.0, rtol=1e-6)
+
+
+def test_lidar_rays_are_an_equirectangular_cameras_rows_at_the_beam_elevations():
+    pose = depthray.Camera.look_at_pose([0.5, 0.2, -0.3], [1, 0.4, 2], [0, 1, 0])
+    rows, width = 8, 24
+    pano = depthray.Camera.equirectangular(width, rows, pose, azimuth_range=(-90, 270),
+                                           elevation_range=(-25, 15))
+    # The equirectangular camera's row elevations, top row first.
+    elevations = 15 - (np.arange(rows) + 0.5) * 40 / rows
+    o, d = depthray.lidar_rays(pose, elevations.tolist(), width, azimuth_range=(-90, 270))
+    po, pd = pano.rays()
+    assert o.shape == d.shape == (rows, width, 3)
+    assert np.array_equal(o, po) and np.allclose(d, pd, atol=1e-12)
+    assert np.allclose(np.linalg.norm(d, axis=2), 1.0)
+
+
+def test_lidar_range_image_of_a_ground_plane_and_a_ring_of_walls():
+    """A sensor 2 m above a ground plane (y up in the world: OpenGL-style pose), beams at
+    -30..+10 degrees: downward beams hit the ground at 2 / sin(-el); upward ones miss."""
+    ground = depthray.Mesh(np.array([[-50, 0, -50], [50, 0, -50], [50, 0, 50], [-50, 0, 50]],
+                                    float), np.array([[0, 1, 2], [0, 2, 3]]))
+    sensor = np.eye(4)
+    sensor[1, 3] = 2.0  # OpenGL camera frame: y up, looking along -z
+    elevations = [-30.0, -20.0, -10.0, 5.0, 10.0]
+    o, d = depthray.lidar_rays(sensor.tolist(), elevations, 36, opengl=True)
+    hits = depthray.Scene(ground, "bvh").cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
+    rng = hits.t.reshape(len(elevations), 36)
+    for i, el in enumerate(elevations):
+        if el < 0:
+            assert np.allclose(rng[i], 2 / np.sin(np.radians(-el)), rtol=1e-5), el
+        else:
+            assert np.isinf(rng[i]).all(), el
+    eye = np.eye(4).tolist()
+    for args, words in [(([], 8), "beam elevations"), (([95.0], 8), "within"),
+                        (([float("nan")], 8), "within"), (([0.0], 0), "steps")]:
+        with pytest.raises(ValueError, match=words):
+            depthray.lidar_rays(eye, *args)
+    with pytest.raises(ValueError, match="azimuth"):
+        depthray.lidar_rays(eye, [0.0], 8, azimuth_range=(10, -10))

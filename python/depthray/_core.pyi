@@ -111,6 +111,20 @@ class Camera:
         """Row-major 4x4 world-from-camera matrix, in the OpenCV frame (also when the camera
         was made from an OpenGL pose)."""
     @property
+    def near(self) -> float:
+        """Near clip distance (``0.0``: none)."""
+    @property
+    def far(self) -> float:
+        """Far clip distance (``inf``: none)."""
+    def clipped(self, near: float = 0.0, far: float = ...) -> "Camera":
+        """This camera with clip distances: only surfaces with ``near <= t <= far`` are seen,
+        ``t`` being the z depth for pinhole cameras (OpenGL's near and far planes) and the
+        distance along the ray for panoramic ones; what lies nearer or farther is cut away and
+        what is behind it shows. ``0 <= near < far`` (``far`` may be ``inf``), else
+        ``ValueError``. A clipped view is traced by ray queries (``naive``'s hits with the clip
+        interval, bit for bit) whatever the scene's method. :meth:`from_matrices` takes the
+        clip distances from the projection matrix."""
+    @property
     def model(self) -> str:
         """``"pinhole"``, ``"equirectangular"`` or ``"fisheye"``."""
     @staticmethod
@@ -121,7 +135,8 @@ class Camera:
         """A camera from OpenGL 4x4 matrices as pyrender, trimesh and Blender give them:
         ``view`` camera-from-world (OpenGL frame), ``projection`` perspective
         (``gluPerspective`` / ``glFrustum`` form) or orthographic (``glOrtho``). Its near and
-        far planes are not used."""
+        far planes become the camera's clip distances (:meth:`clipped`; an infinite far plane
+        stays infinite, an orthographic near plane behind the camera is taken as 0)."""
     @staticmethod
     def equirectangular(
         width: int, height: int, world_from_camera: Sequence[Sequence[float]],
@@ -212,6 +227,17 @@ OUTPUTS: List[str]
 
 
 def load_cameras(path: Union[str, PathLike[str]]) -> List[Tuple[str, Camera]]: ...
+def lidar_rays(
+    world_from_sensor: Sequence[Sequence[float]], elevations: Sequence[float], steps: int,
+    azimuth_range: Tuple[float, float] = (-180.0, 180.0), opengl: bool = False,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The rays of a spinning LiDAR: ``(origins, directions)``, each ``(beams, steps, 3)``
+    float64, world frame, unit directions. Row ``i`` is the beam at ``elevations[i]``
+    (degrees, in the order given, each within [-90, 90]); column ``u`` looks at azimuth
+    ``az0 + (u + 0.5) (az1 - az0) / steps`` (degrees; 0 = the sensor's optical axis, growing to
+    the right), as :meth:`Camera.equirectangular`'s columns do. ``Scene.cast_rays`` of them
+    gives the range image: ``hits.t.reshape(beams, steps)`` (``inf`` = no return). Bad
+    elevations, ranges or step counts raise ``ValueError`` naming them."""
 def load_mesh(path: Union[str, PathLike[str]], max_triangles: Optional[int] = None) -> Tuple[Mesh, Dict[str, object]]:
     """Loads a mesh file: ``(mesh, report)``, the report saying what the loader fixed. See
     ``depthray.load_mesh``."""
@@ -224,8 +250,17 @@ class RenderParams:
     ``depth="z"``, ``projection="perspective"``, ``fov=40.0`` (vertical, degrees),
     ``up="y"``, ``formats="npy"`` (comma-separated npy, png16, exr, preview),
     ``png_scale=None`` (fitted per view), ``triangle_ids=False``, ``stack=False``,
-    ``stats=False``. Raises ``ValueError`` for an unknown name (the message lists the valid
-    ones), a size that is not positive, a field of view outside (0, 180) degrees for
+    ``stats=False``, ``cameras=None``.
+
+    ``cameras`` (a path to a ``cameras.json`` written by depthray) replaces the preset: its
+    views, every camera bit for bit, rendered at their own size and depth kind unless ``size``
+    or ``depth`` are given (a camera at another size keeps its field of view: ``K`` is scaled);
+    ``projection``, ``fov`` and ``up`` do not apply, and ``views`` may not be given with it.
+    The file is read when the parameters are made (a worker that unpickles them reads it
+    again, so the path must exist there).
+
+    Raises ``ValueError`` for an unknown name (the message lists the valid
+    ones), a ``cameras.json`` that is not valid (naming the file), a size that is not positive, a field of view outside (0, 180) degrees for
     perspective views, or no output format. Equal parameters compare equal;
     ``RenderParams(**p.as_dict()) == p``; it pickles, so worker processes get the same
     parameters.
@@ -237,11 +272,14 @@ class RenderParams:
         projection: Optional[str] = None, fov: Optional[float] = None, up: Optional[str] = None,
         formats: Optional[str] = None, png_scale: Optional[float] = None,
         triangle_ids: Optional[bool] = None, stack: Optional[bool] = None,
-        stats: Optional[bool] = None,
+        stats: Optional[bool] = None, cameras: Union[str, PathLike[str], None] = None,
     ) -> None: ...
     @property
-    def views(self) -> str:
-        """The view preset's name, e.g. ``"fibonacci:20"``."""
+    def views(self) -> Optional[str]:
+        """The view preset's name, e.g. ``"fibonacci:20"`` (``None`` with ``cameras``)."""
+    @property
+    def cameras(self) -> Optional[str]:
+        """The ``cameras.json`` whose views are rendered, or ``None``."""
     @property
     def size(self) -> Tuple[int, int]:
         """``(width, height)`` in pixels."""

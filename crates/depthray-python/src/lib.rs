@@ -9,7 +9,9 @@ use depthray::cancel::{run_polling, POLL_INTERVAL};
 use depthray::geom::DVec3;
 use depthray::instanced::InstancedScene;
 use depthray::instances::{Instance, Instances, Transform};
-use depthray::job::{render_instances_to_dir_until, RenderJob, DEFAULT_FOV_Y_DEGREES};
+use depthray::job::{
+    render_instances_to_dir_until, ExplicitViews, RenderJob, DEFAULT_FOV_Y_DEGREES,
+};
 use depthray::mesh::WorldPositions;
 use depthray::output::OutputFormat;
 use depthray::query::RayHits as CoreRayHits;
@@ -481,9 +483,25 @@ impl Camera {
     fn world_from_camera(&self) -> Vec<Vec<f64>> {
         mat4(self.0.pose.matrix())
     }
+    /// Near clip distance (0 = none).
+    #[getter]
+    fn near(&self) -> f64 {
+        self.0.near
+    }
+    /// Far clip distance (inf = none).
+    #[getter]
+    fn far(&self) -> f64 {
+        self.0.far
+    }
+    /// This camera with clip distances: surfaces nearer than `near` or farther than `far`
+    /// (z depth for pinhole cameras, distance for panoramic ones) are cut away.
+    #[pyo3(signature = (near=0.0, far=f64::INFINITY))]
+    fn clipped(&self, near: f64, far: f64) -> PyResult<Camera> {
+        Ok(Camera(self.0.with_clip(near, far).map_err(err)?))
+    }
 
     /// Pickles as `_camera(width, height, fx, fy, cx, cy, world_from_camera, projection,
-    /// model, angles)`, which rebuilds the same camera bit for bit, every model.
+    /// model, angles, (near, far))`, which rebuilds the same camera bit for bit, every model.
     #[allow(clippy::type_complexity)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
@@ -509,6 +527,7 @@ impl Camera {
             c.projection.name(),
             c.model.name(),
             angles,
+            (c.near, c.far),
         )
             .into_pyobject(py)?;
         let rebuild = py.import("depthray._core")?.getattr("_camera")?;
@@ -543,36 +562,60 @@ impl Camera {
     }
 
     fn __repr__(&self) -> String {
-        let k = self.0.intrinsics;
+        let (c, k) = (&self.0, self.0.intrinsics);
+        let model = if c.model.is_panoramic() {
+            c.model.name()
+        } else {
+            c.projection.name()
+        };
+        let clip = if c.is_clipped() {
+            format!(", near={}, far={}", c.near, c.far)
+        } else {
+            String::new()
+        };
         format!(
-            "Camera({}x{}, {}, fx={:.3}, fy={:.3}, cx={:.3}, cy={:.3}, eye={:?})",
-            self.0.width,
-            self.0.height,
-            self.0.projection.name(),
+            "Camera({}x{}, {model}, fx={:.3}, fy={:.3}, cx={:.3}, cy={:.3}, eye={:?}{clip})",
+            c.width,
+            c.height,
             k.fx,
             k.fy,
             k.cx,
             k.cy,
-            self.0.pose.center.to_array()
+            c.pose.center.to_array()
         )
     }
 }
 
-/// The cameras of `params`' view preset fitted to a mesh: a list of `(name, Camera)`.
+/// A spinning LiDAR's rays (see `depthray::camera::lidar_rays`): `(origins, directions)`,
+/// each (beams, steps, 3) float64, world frame, unit directions.
+#[pyfunction]
+#[pyo3(signature = (world_from_sensor, elevations, steps, azimuth_range=(-180.0, 180.0),
+                    opengl=false))]
+#[allow(clippy::type_complexity)]
+fn lidar_rays<'py>(
+    py: Python<'py>,
+    world_from_sensor: Vec<Vec<f64>>,
+    elevations: Vec<f64>,
+    steps: u32,
+    azimuth_range: (f64, f64),
+    opengl: bool,
+) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>)> {
+    let pose = pose_of(world_from_sensor, opengl)?;
+    let a = [azimuth_range.0, azimuth_range.1];
+    let (o, d) = depthray::camera::lidar_rays(&pose, &elevations, a, steps).map_err(err)?;
+    let shape = [elevations.len(), steps as usize, 3];
+    let flat = |v: Vec<[f64; 3]>| v.into_iter().flatten().collect::<Vec<f64>>();
+    Ok((
+        flat(o).into_pyarray(py).reshape(shape)?,
+        flat(d).into_pyarray(py).reshape(shape)?,
+    ))
+}
+
+/// The cameras of `params` for a mesh (the preset's fitted to it, or the explicit ones at
+/// the parameters' size): a list of `(name, Camera)`.
 #[pyfunction]
 fn view_cameras(mesh: &Mesh, params: &RenderParams) -> PyResult<Vec<(String, Camera)>> {
-    let j = &params.0;
-    let views = j
-        .views
-        .cameras_up(
-            &mesh.0,
-            j.width,
-            j.height,
-            j.projection,
-            j.fov_y_degrees,
-            j.up,
-        )
-        .map_err(err)?;
+    let views = params.0.views_of(&mesh.0).map_err(err)?;
     Ok(views
         .into_iter()
         .map(|v| (v.name, Camera(v.camera)))
@@ -991,7 +1034,7 @@ impl RenderParams {
     #[new]
     #[pyo3(signature = (*, views=None, size=None, method=None, depth=None, projection=None,
                         fov=None, up=None, formats=None, png_scale=None, triangle_ids=None,
-                        stack=None, stats=None))]
+                        stack=None, stats=None, cameras=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         views: Option<&str>,
@@ -1006,11 +1049,26 @@ impl RenderParams {
         triangle_ids: Option<bool>,
         stack: Option<bool>,
         stats: Option<bool>,
+        cameras: Option<PathBuf>,
     ) -> PyResult<Self> {
         let d = RenderJob::default();
+        if views.is_some() && cameras.is_some() {
+            return Err(PyValueError::new_err(
+                "views and cameras are exclusive: give a view preset or a cameras.json",
+            ));
+        }
+        let explicit = cameras
+            .map(|p| ExplicitViews::read(&p).map(Arc::new))
+            .transpose()
+            .map_err(err)?;
+        // Explicit views default to their own size and depth kind.
+        let (d_size, d_depth) = match &explicit {
+            Some(e) => ((e.width, e.height), e.depth),
+            None => ((d.width, d.height), d.depth),
+        };
         let (width, height) = match size {
             Some(s) => image_size(s)?,
-            None => (d.width, d.height),
+            None => d_size,
         };
         let job = RenderJob {
             views: views
@@ -1040,7 +1098,7 @@ impl RenderParams {
                 .map(DepthKind::parse)
                 .transpose()
                 .map_err(err)?
-                .unwrap_or(d.depth),
+                .unwrap_or(d_depth),
             formats: formats
                 .map(OutputFormat::parse)
                 .transpose()
@@ -1050,14 +1108,22 @@ impl RenderParams {
             triangle_ids: triangle_ids.unwrap_or(d.triangle_ids),
             stack: stack.unwrap_or(d.stack),
             stats: stats.unwrap_or(d.stats),
+            cameras: explicit,
         };
         job.validate().map_err(err)?;
         Ok(RenderParams(job))
     }
 
+    /// The view preset's name (`None` with explicit `cameras`).
     #[getter]
-    fn views(&self) -> String {
-        self.0.views.name()
+    fn views(&self) -> Option<String> {
+        self.0.cameras.is_none().then(|| self.0.views.name())
+    }
+    /// The `cameras.json` whose views are rendered, or `None` (the preset's views).
+    #[getter]
+    fn cameras(&self) -> Option<String> {
+        let path = self.0.cameras.as_ref()?;
+        Some(path.path.to_string_lossy().into_owned())
     }
     #[getter]
     fn size(&self) -> (u32, u32) {
@@ -1130,6 +1196,7 @@ impl RenderParams {
         d.set_item("triangle_ids", self.triangle_ids())?;
         d.set_item("stack", self.stack())?;
         d.set_item("stats", self.stats())?;
+        d.set_item("cameras", self.cameras())?;
         Ok(d)
     }
 
@@ -1167,6 +1234,7 @@ fn _camera(
     projection: &str,
     model: &str,
     angles: Vec<f64>,
+    clip: (f64, f64),
 ) -> PyResult<Camera> {
     let pose = Pose::from_matrix(to_mat4(world_from_camera)?).map_err(err)?;
     let proj = Projection::parse(projection).map_err(err)?;
@@ -1185,7 +1253,7 @@ fn _camera(
             )))
         }
     };
-    Ok(Camera(c))
+    Ok(Camera(c.with_clip(clip.0, clip.1).map_err(err)?))
 }
 
 /// `RenderParams(**kwargs)`: the unpickler of [`RenderParams`].
@@ -1289,6 +1357,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_camera, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(load_cameras, m)?)?;
+    m.add_function(wrap_pyfunction!(lidar_rays, m)?)?;
     m.add_function(wrap_pyfunction!(view_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(render_to_dir, m)?)?;
     m.add_function(wrap_pyfunction!(write_image, m)?)?;

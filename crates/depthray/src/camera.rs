@@ -184,6 +184,77 @@ impl Pose {
     pub fn world_from_camera(&self, p: DVec3) -> DVec3 {
         self.center + self.x_axis * p.x + self.y_axis * p.y + self.z_axis * p.z
     }
+
+    /// A camera-frame direction in world coordinates.
+    #[inline]
+    pub fn world_direction(&self, d: DVec3) -> DVec3 {
+        self.x_axis * d.x + self.y_axis * d.y + self.z_axis * d.z
+    }
+}
+
+/// The camera-frame unit direction at azimuth `az` and elevation `el` (radians), as
+/// [`Model::Equirectangular`] defines them: `(cos el sin az, -sin el, cos el cos az)`.
+#[inline]
+fn spherical_direction(az: f64, el: f64) -> DVec3 {
+    DVec3::new(el.cos() * az.sin(), -el.sin(), el.cos() * az.cos())
+}
+
+/// Checks an azimuth range in degrees: `min < max` within `[-360, 360]`, spanning at most 360.
+fn check_azimuth(azimuth_degrees: [f64; 2]) -> Result<()> {
+    let [a0, a1] = azimuth_degrees;
+    if !(a0 < a1 && a1 - a0 <= 360.0 && a0 >= -360.0 && a1 <= 360.0) {
+        return Err(Error::arg(format!(
+            "azimuth range must be min < max within [-360, 360] degrees spanning at most 360, \
+             got {azimuth_degrees:?}"
+        )));
+    }
+    Ok(())
+}
+
+/// The rays of a spinning LiDAR at `pose`: one row per beam, at `elevations_degrees` in the
+/// order given (row 0 first; each within `[-90, 90]`), and `steps` columns spanning
+/// `azimuth_degrees` as an equirectangular camera's columns do (column `u` at azimuth
+/// `az0 + (u + 0.5) (az1 - az0) / steps`, 0 = the sensor's +z, growing towards +x; elevation
+/// growing towards -y: see [`Model`]). Row-major origins (all the sensor's centre) and unit
+/// directions, world frame, for [`crate::query`]'s casts: the hits' `t` is the range.
+#[allow(clippy::type_complexity)]
+pub fn lidar_rays(
+    pose: &Pose,
+    elevations_degrees: &[f64],
+    azimuth_degrees: [f64; 2],
+    steps: u32,
+) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+    check_azimuth(azimuth_degrees)?;
+    let beams = elevations_degrees.len();
+    if beams == 0 || beams > MAX_IMAGE_SIDE as usize {
+        return Err(Error::arg(format!(
+            "a LiDAR needs 1..={MAX_IMAGE_SIDE} beam elevations, got {beams}"
+        )));
+    }
+    if let Some(e) = elevations_degrees
+        .iter()
+        .find(|e| !(**e >= -90.0 && **e <= 90.0))
+    {
+        return Err(Error::arg(format!(
+            "beam elevations must lie within [-90, 90] degrees, got {e}"
+        )));
+    }
+    if steps == 0 || steps > MAX_IMAGE_SIDE {
+        return Err(Error::arg(format!(
+            "azimuth steps must be in 1..={MAX_IMAGE_SIDE}, got {steps}"
+        )));
+    }
+    let [a0, a1] = azimuth_degrees.map(f64::to_radians);
+    let n = beams * steps as usize;
+    let origins = vec![pose.center.to_array(); n];
+    let mut dirs = Vec::with_capacity(n);
+    for el in elevations_degrees.iter().map(|e| e.to_radians()) {
+        for u in 0..steps {
+            let az = a0 + (u as f64 + 0.5) * (a1 - a0) / steps as f64;
+            dirs.push(pose.world_direction(spherical_direction(az, el)).to_array());
+        }
+    }
+    Ok((origins, dirs))
 }
 
 /// A camera: size, projection, intrinsics and pose. See the module docs for the conventions.
@@ -198,6 +269,12 @@ pub struct Camera {
     pub pose: Pose,
     /// How a pixel maps to a ray.
     pub model: Model,
+    /// Clip distances: only surfaces with `near <= t <= far` are seen, where `t` is the z
+    /// depth for pinhole cameras (OpenGL's near and far planes) and the distance along the ray
+    /// for panoramic ones; nearer and farther surfaces are cut away (what lies behind them
+    /// shows). `0` and `inf` (the default) clip nothing. See [`Camera::with_clip`].
+    pub near: f64,
+    pub far: f64,
 }
 
 /// How a pixel maps to a ray. Every model uses the OpenCV camera frame (x right, y down,
@@ -411,7 +488,28 @@ impl Camera {
             intrinsics,
             pose,
             model: Model::Pinhole,
+            near: 0.0,
+            far: f64::INFINITY,
         })
+    }
+
+    /// This camera with clip distances `near` and `far` (see [`Camera::near`]): `0 <= near <
+    /// far`, `near` finite, `far` possibly infinite.
+    pub fn with_clip(mut self, near: f64, far: f64) -> Result<Camera> {
+        if !(near >= 0.0 && near.is_finite() && far > near) {
+            return Err(Error::arg(format!(
+                "clip distances need 0 <= near < far with a finite near, got near={near} \
+                 far={far}"
+            )));
+        }
+        self.near = near;
+        self.far = far;
+        Ok(self)
+    }
+
+    /// Whether the clip distances cut anything away.
+    pub fn is_clipped(&self) -> bool {
+        self.near > 0.0 || self.far < f64::INFINITY
     }
 
     /// An equirectangular (spherical, LiDAR range image) camera: see [`Model`]. Angles in
@@ -424,16 +522,13 @@ impl Camera {
         elevation_degrees: [f64; 2],
         pose: Pose,
     ) -> Result<Camera> {
+        check_azimuth(azimuth_degrees)?;
         let [a0, a1] = azimuth_degrees;
         let [e0, e1] = elevation_degrees;
-        if !(a0 < a1 && a1 - a0 <= 360.0 && a0 >= -360.0 && a1 <= 360.0) {
-            return Err(Error::arg(format!(
-                "azimuth range must be min < max within [-360, 360] degrees spanning at most                  360, got {azimuth_degrees:?}"
-            )));
-        }
         if !(e0 < e1 && e0 >= -90.0 && e1 <= 90.0) {
             return Err(Error::arg(format!(
-                "elevation range must be min < max within [-90, 90] degrees, got                  {elevation_degrees:?}"
+                "elevation range must be min < max within [-90, 90] degrees, got \
+                 {elevation_degrees:?}"
             )));
         }
         let mut c = Camera::perspective_fov(width, height, 90.0, pose)?;
@@ -489,7 +584,10 @@ impl Camera {
     /// The image spans NDC `[-1, 1]` on both axes, NDC y up = row 0: with `P` the projection,
     /// perspective `fx = P00 W/2`, `cx = (1 - P02) W/2`, `fy = P11 H/2`, `cy = (1 + P12) H/2`;
     /// orthographic `fx = P00 W/2`, `cx = (1 + P03) W/2`, `fy = P11 H/2`, `cy = (1 - P13) H/2`.
-    /// The near and far planes of `projection` are not used: depthray does not clip by depth.
+    /// The near and far planes of `projection` become the camera's clip distances
+    /// ([`Camera::with_clip`]): perspective `near = P23 / (P22 - 1)`, `far = P23 / (P22 + 1)`
+    /// (infinite when `P22 = -1`); orthographic `near = (P23 + 1) / P22`, `far = (P23 - 1) /
+    /// P22`, a negative near taken as 0 (rays start on the camera's z = 0 plane).
     pub fn from_opengl_matrices(
         view: [[f64; 4]; 4],
         projection: [[f64; 4]; 4],
@@ -518,14 +616,19 @@ impl Camera {
         let pose = Pose::from_opengl_matrix(inv)?;
         let p = projection;
         let (w, h) = (width as f64, height as f64);
-        let (projection, k) = if p[3] == [0.0, 0.0, -1.0, 0.0] {
+        let (projection, k, near, far) = if p[3] == [0.0, 0.0, -1.0, 0.0] {
             let k = Intrinsics {
                 fx: p[0][0] * w / 2.0,
                 fy: p[1][1] * h / 2.0,
                 cx: (1.0 - p[0][2]) * w / 2.0,
                 cy: (1.0 + p[1][2]) * h / 2.0,
             };
-            (Projection::Perspective, k)
+            let far = if p[2][2] == -1.0 {
+                f64::INFINITY
+            } else {
+                p[2][3] / (p[2][2] + 1.0)
+            };
+            (Projection::Perspective, k, p[2][3] / (p[2][2] - 1.0), far)
         } else if p[3] == [0.0, 0.0, 0.0, 1.0] {
             let k = Intrinsics {
                 fx: p[0][0] * w / 2.0,
@@ -533,7 +636,8 @@ impl Camera {
                 cx: (1.0 + p[0][3]) * w / 2.0,
                 cy: (1.0 - p[1][3]) * h / 2.0,
             };
-            (Projection::Orthographic, k)
+            let near = ((p[2][3] + 1.0) / p[2][2]).max(0.0);
+            (Projection::Orthographic, k, near, (p[2][3] - 1.0) / p[2][2])
         } else {
             return Err(Error::arg(format!(
                 "projection matrix: the last row must be 0 0 -1 0 (perspective) or 0 0 0 1 \
@@ -547,7 +651,9 @@ impl Camera {
                 "projection matrix: skewed projections are not supported (P01, P10 = {skew:?})"
             )));
         }
-        Camera::new(width, height, projection, k, pose)
+        Camera::new(width, height, projection, k, pose)?
+            .with_clip(near, far)
+            .map_err(|e| Error::arg(format!("projection matrix: {e}")))
     }
 
     /// Orthographic camera showing the camera-frame rectangle `x in [left, right]`,
@@ -614,6 +720,27 @@ impl Camera {
         }
     }
 
+    /// The same camera at another image size: the same pose, model and field of view, `K`
+    /// scaled by `width / self.width` and `height / self.height` (for an orthographic camera,
+    /// the same view rectangle). At the camera's own size it is the camera, bit for bit.
+    pub fn resized(&self, width: u32, height: u32) -> Result<Camera> {
+        if (width, height) == (self.width, self.height) {
+            return Ok(*self);
+        }
+        let sx = width as f64 / self.width as f64;
+        let sy = height as f64 / self.height as f64;
+        let k = self.intrinsics;
+        let scaled = Intrinsics {
+            fx: k.fx * sx,
+            fy: k.fy * sy,
+            cx: k.cx * sx,
+            cy: k.cy * sy,
+        };
+        let mut c = Camera::new(width, height, self.projection, scaled, self.pose)?;
+        c.model = self.model;
+        c.with_clip(self.near, self.far)
+    }
+
     pub fn num_pixels(&self) -> usize {
         self.width as usize * self.height as usize
     }
@@ -651,7 +778,7 @@ impl Camera {
     pub fn ray_f64(&self, u: u32, v: u32) -> (DVec3, DVec3) {
         let p = &self.pose;
         if let Some(d) = self.panoramic_direction(u, v) {
-            return (p.center, p.x_axis * d.x + p.y_axis * d.y + p.z_axis * d.z);
+            return (p.center, p.world_direction(d));
         }
         let (xc, yc) = self.pixel_to_camera_xy(u, v);
         match self.projection {
@@ -672,6 +799,7 @@ impl Camera {
         }
         let mut local = Camera::new(c.width, c.height, c.projection, c.intrinsics, c.pose)?;
         local.model = self.model;
+        (local.near, local.far) = (self.near, self.far);
         Ok(local)
     }
 
@@ -685,11 +813,7 @@ impl Camera {
             Model::Equirectangular { azimuth, elevation } => {
                 let az = azimuth[0] + x * (azimuth[1] - azimuth[0]) / w;
                 let el = elevation[1] - y * (elevation[1] - elevation[0]) / h;
-                Some(DVec3::new(
-                    el.cos() * az.sin(),
-                    -el.sin(),
-                    el.cos() * az.cos(),
-                ))
+                Some(spherical_direction(az, el))
             }
             Model::Fisheye { fov } => {
                 let (dx, dy) = (x - 0.5 * w, y - 0.5 * h);
@@ -833,6 +957,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A resized camera sees the same world point at the same fraction of the image (the
+    /// field of view is kept), for both projections and an off-centre principal point; a
+    /// panoramic camera keeps its angles; at its own size a camera is unchanged.
+    #[test]
+    fn resized_keeps_the_field_of_view() {
+        let pose = Pose::look_at(
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::default(),
+            DVec3::new(0.0, 1.0, 0.0),
+        )
+        .unwrap();
+        let k = Intrinsics {
+            fx: 70.0,
+            fy: 65.0,
+            cx: 30.5,
+            cy: 20.25,
+        };
+        let p = DVec3::new(0.2, -0.1, 0.3);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let cam = Camera::new(64, 48, projection, k, pose).unwrap();
+            assert_eq!(cam.resized(64, 48).unwrap(), cam);
+            let big = cam.resized(256, 96).unwrap();
+            let (u, v, z) = cam.project(p);
+            let (u2, v2, z2) = big.project(p);
+            assert!((u / 64.0 - u2 / 256.0).abs() < 1e-12, "{u} {u2}");
+            assert!((v / 48.0 - v2 / 96.0).abs() < 1e-12, "{v} {v2}");
+            assert_eq!(z, z2);
+        }
+        let pano = Camera::equirectangular(90, 30, [-180.0, 180.0], [-25.0, 15.0], pose).unwrap();
+        let half = pano.resized(45, 15).unwrap();
+        assert_eq!((half.width, half.height, half.model), (45, 15, pano.model));
+        assert!(pano.resized(0, 10).is_err());
     }
 
     #[test]
