@@ -272,6 +272,13 @@ def _shown_argv(argv: Sequence[str]) -> List[str]:
     return out
 
 
+_SUBSET = ("The fusion weights and the `bof` ring radii were chosen on this same subset, so "
+           "its scores are optimistic.")
+_FULL_BENCHMARK = ("These are the 400 models of the SHREC 2007 watertight benchmark (20 classes of "
+                   "20); the fusion weights and the `bof` ring radii were chosen on its 100-model "
+                   "subset (5 of each class).")
+
+
 def _retrieval_section(doc: dict) -> List[str]:
     """The shape-retrieval table of ``benches/retrieval.py --json``'s results."""
     metrics = doc["metrics"]
@@ -280,9 +287,9 @@ def _retrieval_section(doc: dict) -> List[str]:
          f"{doc['dataset']}, {doc['size']}² depth images, {doc['views']} views for `bof`, "
          f"{doc['jobs']} jobs. Scores as the Princeton Shape Benchmark defines them (the "
          "query excluded); time is the whole run of a pipeline (load, pose, render, describe, "
-         "distances) and its ratio to the depth buffer's in the same run. The fusion weights "
-         "and the `bof` ring radii were chosen on this same subset, so its scores are "
-         "optimistic. The two rows of a pipeline share one run.", "",
+         "distances) and its ratio to the depth buffer's in the same run. "
+         + (_FULL_BENCHMARK if doc["models"] >= 400 else _SUBSET)
+         + " The two rows of a pipeline share one run.", "",
          "| pipeline | " + " | ".join(metrics) + " | wall s | CPU s | × dbd |",
          "|---|" + "---:|" * (len(metrics) + 3)]
     base = doc["rows"][0]["wall_s"] or 1.0

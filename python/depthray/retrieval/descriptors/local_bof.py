@@ -57,6 +57,28 @@ def _ring_offsets(size: int):
     return offs, onehot, onehot.sum(axis=0), np.array([hi * scale for _, hi in RINGS]), reach
 
 
+@lru_cache(maxsize=None)
+def _disc_runs(size: int):
+    """Per ring's outer disc (``r < hi``), the flat offsets into row-wise prefix sums (rows of
+    ``side + 1`` entries, ``side = size + 2 reach``) whose differences add up to the disc's sum:
+    ``(lo, hi)`` index arrays, one entry per row of the disc. The ring pixels of
+    :func:`_ring_offsets` are differences of consecutive discs."""
+    offs, onehot, _, _, reach = _ring_offsets(size)
+    side = size + 2 * reach
+    runs = []
+    for r in range(onehot.shape[1]):
+        inside = onehot[:, :r + 1].any(axis=1)
+        lo, hi = [], []
+        for dy in np.unique(offs[inside, 0]):
+            dx = offs[inside & (offs[:, 0] == dy), 1]
+            w = dx.max()
+            assert dx.min() == -w and len(dx) == 2 * w + 1  # a disc row is one run
+            lo.append(dy * (side + 1) - w)
+            hi.append(dy * (side + 1) + w + 1)
+        runs.append((np.array(lo), np.array(hi)))
+    return runs
+
+
 def _smooth(h: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """Normalised 5-tap binomial smoothing of (V, S, S) ``h`` over ``mask`` (the background is
     not mixed in)."""
@@ -104,9 +126,20 @@ def local_features(heights: np.ndarray, pixel: float, stride: int) -> np.ndarray
                             & (np.arange(size)[None, :] % stride == stride // 2))
     if len(vs) == 0:
         return np.zeros((0, len(RINGS) * (SI_BINS + 2)))
-    yy = ys[:, None] + offs[None, :, 0] + reach
-    xx = xs[:, None] + offs[None, :, 1] + reach
-    s = chans[:, vs[:, None], yy, xx] @ onehot  # (C, P, rings)
+    # Each disc is a run of pixels per row: its sum is two lookups per row in row-wise prefix
+    # sums (a gather of every ring pixel took 3-10x longer on large silhouettes).
+    side = size + 2 * reach
+    prefix = np.zeros(chans.shape[:2] + (side, side + 1))
+    np.cumsum(chans, axis=3, out=prefix[..., 1:])
+    flat = prefix.reshape(len(chans), -1)
+    base = (vs * side + ys + reach) * (side + 1) + xs + reach  # (P,) the point's own pixel
+    discs = []
+    for lo_idx, hi_idx in _disc_runs(size):
+        # sum over rows dy of prefix[.., y + dy, x + w + 1] - prefix[.., y + dy, x - w]
+        discs.append(flat[:, base[:, None] + hi_idx].sum(axis=2)
+                     - flat[:, base[:, None] + lo_idx].sum(axis=2))
+    s = np.stack([discs[0]] + [discs[r] - discs[r - 1] for r in range(1, len(discs))],
+                 axis=2)  # (C, P, rings)
     hist = s[:SI_BINS] / np.maximum(s[:SI_BINS].sum(axis=0, keepdims=True), 1e-9)
     cover = s[SI_BINS] / count
     zc = z[vs, ys, xs][:, None]
