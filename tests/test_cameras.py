@@ -396,3 +396,32 @@ def test_lidar_range_image_of_a_ground_plane_and_a_ring_of_walls():
             depthray.lidar_rays(eye, *args)
     with pytest.raises(ValueError, match="azimuth"):
         depthray.lidar_rays(eye, [0.0], 8, azimuth_range=(10, -10))
+
+
+def test_panoramic_surface_outputs_lie_on_their_triangles():
+    """normal, points and uv for equirectangular and fisheye cameras: each point is its ray's
+    origin plus the distance along the unit ray, lies on the hit triangle's plane, and
+    depth_to_points gives it back; normals are the triangles' unit normals."""
+    v, f = icosahedron()
+    v = v * 4 + np.array([0.3, -0.2, 0.1])
+    mesh = depthray.Mesh(v, f)
+    pose = depthray.Camera.look_at_pose([0.2, 0.1, -0.3], [1, 0.5, 2], [0, 1, 0])
+    for cam in [depthray.Camera.equirectangular(48, 24, pose, elevation_range=(-60, 60)),
+                depthray.Camera.fisheye(24, 24, 220.0, pose)]:
+        r = depthray.Scene(mesh, "bvh").render(cam, depth="distance",
+                                                outputs=["normal", "points", "uv"])
+        hit = r.triangle_id >= 0
+        assert hit.sum() > 0.5 * hit.size, cam.model
+        o, d = cam.rays()
+        assert np.allclose(np.linalg.norm(d[hit], axis=1), 1.0)  # panoramic rays are unit
+        want = o + d * r.depth[..., None]
+        assert np.allclose(r.points[hit], want[hit], atol=1e-5), cam.model
+        tri = v[f[r.triangle_id[hit]]]
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        assert np.allclose(np.abs((normal * r.normal[hit]).sum(axis=1)), 1.0, atol=1e-5)
+        plane = ((r.points[hit] - tri[:, 0]) * normal).sum(axis=1)
+        assert np.abs(plane).max() < 1e-5, cam.model
+        back = depthray.depth_to_points(r.depth, cam, kind="distance")
+        assert np.allclose(back[hit], r.points[hit], atol=1e-5), cam.model
+        assert np.isnan(r.points[~hit]).all() and np.isnan(r.normal[~hit]).all()
