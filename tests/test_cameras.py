@@ -414,7 +414,8 @@ def test_panoramic_surface_outputs_lie_on_their_triangles():
         assert hit.sum() > 0.5 * hit.size, cam.model
         o, d = cam.rays()
         assert np.allclose(np.linalg.norm(d[hit], axis=1), 1.0)  # panoramic rays are unit
-        want = o + d * r.depth[..., None]
+        with np.errstate(invalid="ignore"):  # inf depth times a fisheye's zero ray
+            want = o + d * r.depth[..., None]
         assert np.allclose(r.points[hit], want[hit], atol=1e-5), cam.model
         tri = v[f[r.triangle_id[hit]]]
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
