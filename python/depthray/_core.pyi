@@ -188,6 +188,12 @@ class Scene:
         """Renders one view: a dict of ``depth``, ``triangle_id``, ``instance_id`` (H, W),
         ``normal``, ``points`` (H, W, 3) and ``uv`` (H, W, 2) (None unless named in
         ``outputs``) and ``stats`` (a dict); ``depthray.Scene.render`` wraps it."""
+    def _render_many(
+        self, cameras: Sequence[Camera], depth: str = "z", stats: bool = False,
+        row_stride: int = 1, threads: int = 0,
+    ) -> Dict[str, object]:
+        """Renders several views of one size at once: a dict of ``depth`` (V, H, W) float32
+        and ``stats`` (a list of V dicts); ``depthray.Scene.render_many`` wraps it."""
     def cast_rays(
         self, origins: npt.ArrayLike, directions: npt.ArrayLike, t_min: float = 0.0,
         t_max: float = ...,

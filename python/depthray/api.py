@@ -269,6 +269,31 @@ class Scene(_core.Scene):
             return d["depth"]
         return RenderResult._from_core(d)
 
+    def render_many(
+        self,
+        cameras: Sequence[Camera],
+        *,
+        depth: Optional[str] = None,
+        stats: bool = False,
+        row_stride: int = 1,
+        threads: int = 0,
+    ) -> Union[np.ndarray, Tuple[np.ndarray, List["Stats"]]]:
+        """Renders several views of one size at once: a ``(V, H, W)`` float32 depth stack, each
+        view bit for bit what :meth:`render` gives for its camera alone (methods that can share
+        work between views, such as ``raster``, take one pass over the mesh for several). With
+        ``stats=True`` returns ``(stack, [Stats, ...])``. Raises ``ValueError`` for an empty
+        list or cameras of different sizes. The GIL is released while rendering."""
+        cams = list(cameras)
+        if not cams:
+            raise ValueError("cameras is an empty list: give at least one camera")
+        cams = [_check_camera(c, f"cameras[{i}]") for i, c in enumerate(cams)]
+        d = self._render_many(cams, depth=_params(None, depth=depth).depth, stats=stats,
+                              row_stride=_count(row_stride, "row_stride"),
+                              threads=_threads(threads))
+        if not stats:
+            return d["depth"]
+        return d["depth"], [Stats.from_dict(s) for s in d["stats"]]
+
     def __reduce__(self):
         views, width, height = self.plan
         return (_rebuild_scene, (self.instances, self.requested_method, views, width, height))
@@ -443,6 +468,10 @@ def view_cameras(
     return _core.view_cameras(as_mesh(mesh), p)
 
 
+#: Bytes of views :func:`render_views` renders in one :meth:`Scene.render_many` call.
+_MANY_VIEWS_BYTES = 16 << 20
+
+
 def render_views(
     mesh: Any,
     views: Union[str, Sequence[Camera], None] = None,
@@ -482,9 +511,13 @@ def render_views(
                              f"{', '.join(f'{w}x{h}' for w, h in sorted(sizes))}")
     w, h = cams[0][1].width, cams[0][1].height
     scene = Scene(m, p.method, len(cams), w, h)
+    # Views in groups of a bounded size, so that the views in flight (depth and ids) take at
+    # most about as much memory as the stack itself.
+    group = max(1, min(len(cams), _MANY_VIEWS_BYTES // max(1, 8 * w * h)))
     stack = np.empty((len(cams), h, w), np.float32)
-    for i, (_, c) in enumerate(cams):
-        stack[i] = scene.render(c, depth=p.depth, threads=threads)
+    for i in range(0, len(cams), group):
+        part = [c for _, c in cams[i:i + group]]
+        stack[i:i + len(part)] = scene.render_many(part, depth=p.depth, threads=threads)
     return (stack, cams) if return_cameras else stack
 
 

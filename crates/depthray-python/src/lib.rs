@@ -22,7 +22,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 /// Core errors as Python exceptions, with the core's message (which names the file and line):
 /// a file that cannot be read or written (`Io`, `Output`: a missing file, a full or read-only
@@ -849,6 +849,49 @@ impl Scene {
         d.set_item("points", pixel_array(py, shape, out.surface.points)?)?;
         d.set_item("uv", pixel_array(py, shape, out.surface.uv)?)?;
         d.set_item("stats", stats_dict(py, &out.stats)?)?;
+        Ok(d)
+    }
+
+    /// Renders several views of one size at once: a dict of `depth` (V, H, W) float32 and
+    /// `stats` (a list of V dicts). The GIL is released while rendering.
+    #[pyo3(signature = (cameras, depth="z", stats=false, row_stride=1, threads=0))]
+    fn _render_many<'py>(
+        &self,
+        py: Python<'py>,
+        cameras: Vec<PyRef<'py, Camera>>,
+        depth: &str,
+        stats: bool,
+        row_stride: u32,
+        threads: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let opts = RenderOptions {
+            depth: DepthKind::parse(depth).map_err(err)?,
+            stats,
+            row_stride,
+        };
+        let cams: Vec<_> = cameras.iter().map(|c| c.0).collect();
+        let views = py
+            .detach(|| {
+                run_polling(POLL_INTERVAL, check_signals, |c| {
+                    depthray::methods::with_threads(threads, || {
+                        self.0.render_many_until(&cams, &opts, c)
+                    })
+                })
+            })?
+            .map_err(err)?;
+        let (h, w) = cams
+            .first()
+            .map_or((0, 0), |c| (c.height as usize, c.width as usize));
+        let mut flat = Vec::with_capacity(views.len() * h * w);
+        let list = PyList::empty(py);
+        for v in &views {
+            flat.extend_from_slice(&v.image.depth);
+            list.append(stats_dict(py, &v.stats)?)?;
+        }
+        drop(views);
+        let d = PyDict::new(py);
+        d.set_item("depth", flat.into_pyarray(py).reshape([cams.len(), h, w])?)?;
+        d.set_item("stats", list)?;
         Ok(d)
     }
 

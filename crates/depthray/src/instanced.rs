@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use crate::camera::Camera;
+use crate::cancel::{with_token, Cancel};
 use crate::error::Result;
 use crate::image::DepthImage;
 use crate::instances::{InstanceMap, Instances};
@@ -84,6 +85,43 @@ impl InstancedScene {
             surface,
             stats: out.stats,
         })
+    }
+
+    /// Renders several views of one size at once ([`Scene::render_many`]), triangle ids
+    /// local to their mesh and each pixel's instance, without surface outputs.
+    pub fn render_many(
+        &self,
+        cameras: &[Camera],
+        opts: &RenderOptions,
+    ) -> Result<Vec<SceneRender>> {
+        let views = self.scene.render_many(cameras, opts)?;
+        Ok(views
+            .into_iter()
+            .map(|out| {
+                let mut image = out.image;
+                let instance_id = self.map.split(&mut image.triangle_id);
+                SceneRender {
+                    image,
+                    instance_id,
+                    surface: Surface::default(),
+                    stats: out.stats,
+                }
+            })
+            .collect())
+    }
+
+    /// [`InstancedScene::render_many`] that stops with [`crate::Error::Cancelled`] soon
+    /// after `cancel` is set.
+    pub fn render_many_until(
+        &self,
+        cameras: &[Camera],
+        opts: &RenderOptions,
+        cancel: &Cancel,
+    ) -> Result<Vec<SceneRender>> {
+        cancel.check()?;
+        let out = with_token(cancel, || self.render_many(cameras, opts))?;
+        cancel.check()?;
+        Ok(out)
     }
 }
 

@@ -90,6 +90,51 @@ impl Scene {
         Ok(out)
     }
 
+    /// Renders the views of `cameras` (at least one, all of one size) at once, in their order:
+    /// each image bit for bit what [`Scene::render`] gives for its camera alone. Methods that
+    /// share work between views ([`Renderer::render_many`]) make this faster than one view
+    /// after the other; panoramic cameras render one by one.
+    pub fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Result<Vec<Rendered>> {
+        let Some(first) = cameras.first() else {
+            return Err(Error::arg("cameras is empty: give at least one camera"));
+        };
+        if opts.row_stride == 0 {
+            return Err(Error::arg("row_stride must be at least 1"));
+        }
+        let (w, h) = (first.width, first.height);
+        if let Some((i, c)) = cameras
+            .iter()
+            .enumerate()
+            .find(|(_, c)| (c.width, c.height) != (w, h))
+        {
+            return Err(Error::arg(format!(
+                "cameras[{i}] is {}x{} but cameras[0] is {w}x{h}: the views of one call must \
+                 share one size",
+                c.width, c.height
+            )));
+        }
+        crate::memory::reserve(
+            &format!("{} views of {w}x{h}", cameras.len()),
+            crate::memory::render_bytes(w, h).saturating_mul(cameras.len() as u64),
+        )?;
+        if cameras.iter().any(|c| c.model.is_panoramic()) {
+            return cameras.iter().map(|c| self.render(c, opts)).collect();
+        }
+        let frame = self.mesh.frame();
+        if frame.is_identity() {
+            return Ok(self.renderer.render_many(cameras, opts));
+        }
+        let mapped = cameras
+            .iter()
+            .map(|c| c.in_frame(frame))
+            .collect::<Result<Vec<_>>>()?;
+        let mut out = self.renderer.render_many(&mapped, opts);
+        for r in &mut out {
+            frame.image_to_world(&mut r.image);
+        }
+        Ok(out)
+    }
+
     /// A panoramic camera ([`crate::camera::Model`]): its rays through the ray query (the BVH,
     /// one ray at a time, `naive`'s hits bit for bit). Methods that need a pinhole projection
     /// (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse; `auto` uses the ray

@@ -57,6 +57,15 @@ pub struct Rendered {
 /// is counted in [`Stats::prepare_s`].
 pub trait Renderer: Send + Sync {
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered;
+
+    /// Several views at once, in the order of `cameras`: each image bit for bit the one
+    /// [`Renderer::render`] gives for its camera alone, and each view's statistics its own
+    /// (times: the view's share of the batch). The default renders them one after the other;
+    /// a method that can share work between views (one pass over the mesh for several
+    /// cameras) overrides it.
+    fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Vec<Rendered> {
+        cameras.iter().map(|c| self.render(c, opts)).collect()
+    }
 }
 
 /// Per-pixel counters a method bumps when statistics are on.

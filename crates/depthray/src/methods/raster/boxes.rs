@@ -5,7 +5,7 @@
 use super::frame::Frame;
 use super::tile::top_left_bias;
 use super::triangle::{centre_box, doubled_area, orient, set_plane};
-use super::vertex::{unpack_xy, CLIPPED};
+use super::vertex::{unpack_xy, XyView, CLIPPED, VIEWS};
 use super::vocab::{clamp_key, Setup, CLUSTER, TILE};
 
 /// Most pixel centres in the box of a triangle rasterized in the setup pass.
@@ -105,7 +105,7 @@ impl BoxBlock {
 #[inline(always)]
 pub(super) fn box_lanes(
     frame: &Frame,
-    v: &[u64],
+    v: XyView,
     block: &[[u32; 3]; BOX_LANES],
     len: usize,
 ) -> BoxBlock {
@@ -115,7 +115,7 @@ pub(super) fn box_lanes(
     let mut y = [[0i32; L]; 3];
     for l in 0..L {
         for c in 0..3 {
-            (x[c][l], y[c][l]) = unpack_xy(v[(block[l][c] as usize).min(last)]);
+            (x[c][l], y[c][l]) = unpack_xy(v.get((block[l][c] as usize).min(last)));
         }
     }
     let mut out = BoxBlock {
@@ -152,6 +152,59 @@ pub(super) fn box_lanes(
     out.some = lane_mask(&some);
     out.small = lane_mask(&small);
     out
+}
+
+crate::simd_dispatch! {
+    /// The multi-view box pass: for each block of [`BOX_LANES`] triangles of `tris`, bit `j`
+    /// of `live[block]` is set when view `j` of the interleaved positions `xy`
+    /// ([`super::vertex::transform_views`]) has a triangle of the block that is clipped or
+    /// whose box holds a pixel centre, as [`box_lanes`] decides it (every view has the size
+    /// of `frame`, so the boxes are the same integer operations). A view's block without the
+    /// bit is one the setup pass drops whole, so it skips it without gathering its corners.
+    /// Lanes are views (a triangle's corners are three loads of one cache line each), not
+    /// triangles: no gathers.
+    pub(super) fn view_masks(frame: &Frame, xy: &[u64], tris: &[[u32; 3]], live: &mut [u8]) -> () {
+        view_masks_body(frame, xy, tris, live)
+    }
+}
+
+#[inline(always)]
+fn view_masks_body(frame: &Frame, xy: &[u64], tris: &[[u32; 3]], live: &mut [u8]) {
+    let n = xy.len() / VIEWS;
+    if n == 0 {
+        live.fill(0);
+        return;
+    }
+    let last = n - 1;
+    let corner = |k: u32| -> &[u64; VIEWS] {
+        let k = (k as usize).min(last);
+        xy[k * VIEWS..k * VIEWS + VIEWS].try_into().unwrap()
+    };
+    for (block, out) in tris.chunks(BOX_LANES).zip(live.iter_mut()) {
+        let mut any = [false; VIEWS];
+        for t in block {
+            let (a, b, c) = (corner(t[0]), corner(t[1]), corner(t[2]));
+            for j in 0..VIEWS {
+                let (xa, ya) = unpack_xy(a[j]);
+                let (xb, yb) = unpack_xy(b[j]);
+                let (xc, yc) = unpack_xy(c[j]);
+                let xmin = xa.min(xb).min(xc);
+                let [u0, u1, v0, v1] = centre_box(
+                    frame,
+                    xmin,
+                    xa.max(xb).max(xc),
+                    ya.min(yb).min(yc),
+                    ya.max(yb).max(yc),
+                );
+                // `CLIPPED` is `i32::MIN`, below every snapped coordinate.
+                any[j] |= (xmin == CLIPPED) | ((u0 <= u1) & (v0 <= v1));
+            }
+        }
+        *out = any
+            .iter()
+            .enumerate()
+            .fold(0u8, |m, (j, &a)| m | ((a as u8) << j));
+    }
 }
 
 /// Bit `l` set where `b[l]`. The bools as bytes, eight at a time, each moved to its bit by

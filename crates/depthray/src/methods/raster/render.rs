@@ -9,6 +9,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::bin::Bins;
+use super::boxes::view_masks;
 use super::cluster::{Order, Source};
 use super::cull::ViewCull;
 use super::defer::{draw_cluster, ClusterView};
@@ -16,8 +17,8 @@ use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Resolve};
 use super::setup::{setup_chunk, ChunkView};
 use super::tile::{raster, Coarse, CountSink, CountedZ, Sink, TileRect, ZSink, SLACK};
-use super::vertex::{transform_vertices, Vertices};
-use super::vocab::{Setup, Tiling, TILE};
+use super::vertex::{transform_vertices, transform_views, Vertices, XyView, VIEWS};
+use super::vocab::{Setup, Tiling, CLUSTER, TILE};
 use crate::camera::Camera;
 use crate::image::DepthImage;
 use crate::mesh::{BoundingSphere, Mesh};
@@ -48,6 +49,8 @@ pub struct Raster {
 #[derive(Default)]
 struct Scratch {
     verts: Vertices,
+    /// The interleaved positions of a pass of several views ([`transform_views`]).
+    many_xy: Vec<u64>,
     bins: Vec<Bins>,
     tmp: Vec<Vec<Setup>>,
 }
@@ -123,6 +126,18 @@ impl Raster {
         }
     }
 
+    /// The fixed-point frame of a view of this mesh (its near plane from the mesh's extent).
+    fn frame(&self, camera: &Camera) -> Frame {
+        let z_near = match self.sphere {
+            Some(s) => {
+                let far = (camera.pose.center - s.center).length() + s.radius;
+                (Z_NEAR_REL * far).max(f64::MIN_POSITIVE)
+            }
+            None => 1.0,
+        };
+        Frame::new(camera, z_near)
+    }
+
     fn prepare<'a>(
         &'a self,
         camera: &Camera,
@@ -132,14 +147,7 @@ impl Raster {
         bins: &'a mut Vec<Bins>,
         tmp: &mut Vec<Vec<Setup>>,
     ) -> Prepared<'a> {
-        let z_near = match self.sphere {
-            Some(s) => {
-                let far = (camera.pose.center - s.center).length() + s.radius;
-                (Z_NEAR_REL * far).max(f64::MIN_POSITIVE)
-            }
-            None => 1.0,
-        };
-        let frame = Frame::new(camera, z_near);
+        let frame = self.frame(camera);
         let tiling = Tiling::new(camera.width, camera.height);
         let src = if clusters {
             Source::clusters(self.order.get_or_init(|| Order::new(&self.mesh)))
@@ -156,6 +164,8 @@ impl Raster {
             pose: &camera.pose,
             src,
             verts,
+            xy: XyView::of(&verts.xy),
+            live: None,
             tiling,
             stride,
             cull: cull.as_ref(),
@@ -349,28 +359,144 @@ impl Renderer for Raster {
         let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
         self.render_with(camera, opts, self.use_clusters(pixels))
     }
+
+    /// Views with fewer pixel centres than the mesh has triangles (the mesh's order, not the
+    /// clusters'), of one size, in passes of up to [`VIEWS`]: each pass transforms every
+    /// vertex for all its views in one read of the positions, then takes each chunk of
+    /// triangles once for all of them — the box test over the views' lanes
+    /// ([`view_masks`]) and each view's setup of the blocks that test keeps — and draws the
+    /// views one by one. Other views render one by one. Images bit for bit those of
+    /// [`Renderer::render`].
+    fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Vec<Rendered> {
+        let stride = opts.row_stride.max(1);
+        let Some(first) = cameras.first() else {
+            return Vec::new();
+        };
+        let (w, h) = (first.width, first.height);
+        let pixels = w as u64 * (h as u64).div_ceil(stride as u64);
+        let same_size = cameras.iter().all(|c| (c.width, c.height) == (w, h));
+        if cameras.len() < 2 || !same_size || clusters_apply(pixels, self.mesh.num_triangles()) {
+            return cameras.iter().map(|c| self.render(c, opts)).collect();
+        }
+        cameras
+            .chunks(VIEWS)
+            .flat_map(|group| self.render_views(group, opts))
+            .collect()
+    }
 }
 
 impl Raster {
+    /// Up to [`VIEWS`] views of one size in one pass over the mesh (see
+    /// [`Renderer::render_many`]), in the mesh's order.
+    fn render_views(&self, cameras: &[Camera], opts: &RenderOptions) -> Vec<Rendered> {
+        debug_assert!(cameras.len() <= VIEWS);
+        let stride = opts.row_stride.max(1);
+        let t0 = Instant::now();
+        let src = Source::mesh(&self.mesh);
+        let frames: Vec<Frame> = cameras.iter().map(|c| self.frame(c)).collect();
+        let poses: Vec<_> = cameras.iter().map(|c| c.pose).collect();
+        let tiling = Tiling::new(cameras[0].width, cameras[0].height);
+        let mut scratch: Vec<Scratch> = cameras.iter().map(|_| self.take_scratch()).collect();
+        let mut xy = std::mem::take(&mut scratch[0].many_xy);
+        {
+            let mut keys: Vec<&mut Vec<f64>> =
+                scratch.iter_mut().map(|s| &mut s.verts.key).collect();
+            transform_views(&frames, &poses, src.positions, &mut xy, &mut keys);
+        }
+        let chunks = src.tris.len().div_ceil(TRI_CHUNK);
+        // Each chunk's bins of every view, and one list of large survivors per chunk.
+        let mut cols: Vec<Vec<&mut Bins>> = (0..chunks).map(|_| Vec::new()).collect();
+        let mut tmps: Vec<Vec<Setup>> = std::mem::take(&mut scratch[0].tmp);
+        tmps.resize_with(chunks, Vec::new);
+        let mut keys: Vec<&Vertices> = Vec::new();
+        for s in scratch.iter_mut() {
+            s.bins.resize_with(chunks, Default::default);
+            for (c, b) in s.bins[..chunks].iter_mut().enumerate() {
+                cols[c].push(b);
+            }
+            keys.push(&s.verts);
+        }
+        src.tris
+            .par_chunks(TRI_CHUNK)
+            .zip(cols.into_par_iter())
+            .zip(tmps.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((tris, mut bins), tmp))| {
+                let mut live = [0u8; TRI_CHUNK / CLUSTER];
+                let live = &mut live[..tris.len().div_ceil(CLUSTER)];
+                view_masks(&frames[0], &xy, tris, live);
+                for (j, bin) in bins.iter_mut().enumerate() {
+                    let view = ChunkView {
+                        frame: &frames[j],
+                        pose: &poses[j],
+                        src,
+                        verts: keys[j],
+                        xy: XyView::interleaved(&xy, j),
+                        live: Some((live, 1 << j)),
+                        tiling,
+                        stride,
+                        cull: None,
+                    };
+                    setup_chunk(&view, c * TRI_CHUNK, tris, bin, tmp);
+                }
+            });
+        let prepare_s = t0.elapsed().as_secs_f64() / cameras.len() as f64;
+        let out = cameras
+            .iter()
+            .zip(frames)
+            .enumerate()
+            .map(|(j, (camera, frame))| {
+                let p = Prepared {
+                    frame,
+                    tiling,
+                    bins: &scratch[j].bins[..chunks],
+                    src,
+                    verts: &scratch[j].verts,
+                };
+                self.draw(&p, camera, opts, prepare_s)
+            })
+            .collect();
+        scratch[0].many_xy = xy;
+        scratch[0].tmp = tmps;
+        for s in scratch {
+            self.give_scratch(s);
+        }
+        out
+    }
+
     /// [`Renderer::render`], in cluster order or not (the image is the same).
     fn render_with(&self, camera: &Camera, opts: &RenderOptions, clusters: bool) -> Rendered {
         let stride = opts.row_stride.max(1);
         let t0 = Instant::now();
         let mut sc = self.take_scratch();
-        let Scratch { verts, bins, tmp } = &mut sc;
+        let Scratch {
+            verts, bins, tmp, ..
+        } = &mut sc;
         let p = self.prepare(camera, stride, clusters, verts, bins, tmp);
+        let out = self.draw(&p, camera, opts, t0.elapsed().as_secs_f64());
+        self.give_scratch(sc);
+        out
+    }
+
+    /// The tile pass and the resolve of a view set up into `p`, `prepare_s` its setup's time.
+    fn draw(
+        &self,
+        p: &Prepared,
+        camera: &Camera,
+        opts: &RenderOptions,
+        prepare_s: f64,
+    ) -> Rendered {
+        let stride = opts.row_stride.max(1);
+        let t1 = Instant::now();
         let rays = &camera.ray_grid();
-        let prepare_s = t0.elapsed().as_secs_f64();
         if crate::cancel::Watch::current().stop() {
             // Cancelled between the binning and the tile pass: the caller drops this image.
-            self.give_scratch(sc);
             return Rendered {
                 image: DepthImage::empty(camera.width, camera.height, opts.depth),
                 stats: Stats::default(),
             };
         }
 
-        let t1 = Instant::now();
         let (w, h) = (camera.width as usize, camera.height as usize);
         // Every pixel is written by the tile pass (in parallel, so the first touch of the
         // fresh pages is too): no fill beforehand.
@@ -393,13 +519,13 @@ impl Raster {
             (0..p.tiling.count())
                 .into_par_iter()
                 .map_init(TileBuf::new, |buf, t| {
-                    render_tile_counted(&p, t, stride, &res, buf)
+                    render_tile_counted(p, t, stride, &res, buf)
                 })
                 .reduce(|| [0; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
         } else {
             let covered = (0..p.tiling.count())
                 .into_par_iter()
-                .map_init(TileBuf::new, |buf, t| render_tile(&p, t, stride, &res, buf))
+                .map_init(TileBuf::new, |buf, t| render_tile(p, t, stride, &res, buf))
                 .sum();
             [covered, 0, 0]
         };
@@ -416,7 +542,6 @@ impl Raster {
             depth,
             triangle_id: ids,
         };
-        self.give_scratch(sc);
         let trace_s = t1.elapsed().as_secs_f64();
         // Every pixel centre of the traced rows is looked at (see the table in `stats`).
         let traced = w as u64 * h.div_ceil(stride as usize) as u64;

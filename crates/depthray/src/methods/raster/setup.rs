@@ -9,7 +9,7 @@ use super::cull::{Verdict, ViewCull};
 use super::defer::deferred;
 use super::frame::Frame;
 use super::triangle::{no_sampled_row, orient, set_plane, setup_shape};
-use super::vertex::{to_camera, Vertices};
+use super::vertex::{to_camera, Vertices, XyView};
 use super::vocab::{Setup, Tiling, CLUSTER};
 use crate::camera::Pose;
 use crate::simd::prefetch;
@@ -19,7 +19,14 @@ pub struct ChunkView<'a> {
     pub frame: &'a Frame,
     pub pose: &'a Pose,
     pub src: Source<'a>,
+    /// The depth keys (and, in a single view's pass, the positions `xy` reads).
     pub verts: &'a Vertices,
+    /// The snapped positions.
+    pub xy: XyView<'a>,
+    /// In a pass of several views: this chunk's block masks and this view's
+    /// bit; a block without it is dropped unread (see
+    /// [`super::boxes::view_masks`]).
+    pub live: Option<(&'a [u8], u8)>,
     pub tiling: Tiling,
     pub stride: u32,
     /// Clusters judged before the box pass (in cluster order).
@@ -55,6 +62,8 @@ fn setup_chunk_body(
         pose,
         src,
         verts,
+        xy: v,
+        live,
         tiling,
         stride,
         cull,
@@ -65,18 +74,24 @@ fn setup_chunk_body(
         buf: &mut bins.tmp_frags,
         n: 0,
     };
-    let (v, vkey) = (&verts.xy[..], &verts.key[..]);
+    let vkey = &verts.key[..];
+    let live_block = |bi: usize| live.is_none_or(|(m, bit)| m[bi] & bit != 0);
     if !v.is_empty() {
         let blocks = tris.chunks(BOX_LANES);
         for (bi, block) in blocks.enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's
             // work).
             if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
-                for t in next {
-                    for &k in t {
-                        prefetch(v.as_ptr().wrapping_add(k as usize));
+                if live_block(bi + 2) {
+                    for t in next {
+                        for &k in t {
+                            prefetch(v.ptr(k as usize));
+                        }
                     }
                 }
+            }
+            if !live_block(bi) {
+                continue;
             }
             let base = first + bi * BOX_LANES;
             // In cluster order, judged in 3D first: deferred or dropped before its corners are

@@ -37,6 +37,114 @@ pub fn unpack_xy(p: u64) -> (i32, i32) {
     (p as u32 as i32, (p >> 32) as u32 as i32)
 }
 
+/// The snapped positions of one view, read as `xy[(k << shift) + lane]` for vertex `k`: the
+/// view's own [`Vertices::xy`] (`shift` 0, `lane` 0), or one lane of the positions of
+/// [`VIEWS`] views interleaved vertex by vertex ([`transform_views`]).
+/// Invariant: `lane < 1 << shift` and `xy.len()` is a multiple of `1 << shift`.
+#[derive(Clone, Copy)]
+pub struct XyView<'a> {
+    xy: &'a [u64],
+    shift: u32,
+    lane: usize,
+}
+
+impl<'a> XyView<'a> {
+    /// A view's own positions.
+    pub fn of(xy: &'a [u64]) -> XyView<'a> {
+        XyView {
+            xy,
+            shift: 0,
+            lane: 0,
+        }
+    }
+
+    /// View `lane` of the interleaved positions of [`transform_views`].
+    pub fn interleaved(xy: &'a [u64], lane: usize) -> XyView<'a> {
+        assert!(lane < VIEWS && xy.len() % VIEWS == 0);
+        XyView {
+            xy,
+            shift: VIEWS.trailing_zeros(),
+            lane,
+        }
+    }
+
+    /// Vertices in the view.
+    #[inline(always)]
+    pub fn len(&self) -> usize {
+        self.xy.len() >> self.shift
+    }
+
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Where vertex `k`'s position is (for a prefetch; any `k`).
+    #[inline(always)]
+    pub fn ptr(&self, k: usize) -> *const u64 {
+        self.xy.as_ptr().wrapping_add((k << self.shift) + self.lane)
+    }
+
+    /// Vertex `k`'s position; `k` below [`XyView::len`] (checked in debug builds only, so
+    /// that the box pass's gathers carry no bounds checks).
+    #[inline(always)]
+    pub fn get(&self, k: usize) -> u64 {
+        debug_assert!(k < self.len());
+        // SAFETY: `k < len = xy.len() >> shift` and `lane < 1 << shift` (the invariant), so
+        // the index is below `xy.len()`.
+        unsafe { *self.xy.get_unchecked((k << self.shift) + self.lane) }
+    }
+}
+
+/// Views whose vertices one pass of [`transform_views`] interleaves (a cache line of
+/// positions per vertex).
+pub const VIEWS: usize = 8;
+const _: () = assert!(VIEWS <= 8 && VIEWS.is_power_of_two()); // one `u8` mask of views
+
+/// Every vertex of `positions` in each of up to [`VIEWS`] views (`frames[j]`, `poses[j]`):
+/// the snapped positions interleaved into `xy` (vertex `k` of view `j` at `k * VIEWS + j`;
+/// lanes past the last view repeat view 0), the depth keys into `keys[j]`; each bit for bit
+/// what [`transform_vertices`] gives. The positions are read once for all the views.
+pub fn transform_views(
+    frames: &[Frame],
+    poses: &[Pose],
+    positions: &[[f32; 3]],
+    xy: &mut Vec<u64>,
+    keys: &mut [&mut Vec<f64>],
+) {
+    let n = positions.len();
+    xy.resize(n * VIEWS, 0);
+    let chunks = n.div_ceil(VERTEX_CHUNK);
+    let mut cols: Vec<Vec<&mut [f64]>> = (0..chunks).map(|_| Vec::new()).collect();
+    for k in keys.iter_mut() {
+        k.resize(n, 0.0);
+        for (c, part) in k.chunks_mut(VERTEX_CHUNK).enumerate() {
+            cols[c].push(part);
+        }
+    }
+    xy.par_chunks_mut(VERTEX_CHUNK * VIEWS)
+        .zip(positions.par_chunks(VERTEX_CHUNK))
+        .zip(cols.into_par_iter())
+        .for_each_init(
+            || vec![0u64; VERTEX_CHUNK],
+            |own, ((out, pos), mut keys)| {
+                let own = &mut own[..pos.len()];
+                for (j, key) in keys.iter_mut().enumerate() {
+                    transform_chunk(&frames[j], &poses[j], pos, own, key);
+                    for (k, &p) in own.iter().enumerate() {
+                        out[k * VIEWS + j] = p;
+                    }
+                }
+                for k in 0..pos.len() {
+                    let first = out[k * VIEWS];
+                    for lane in frames.len()..VIEWS {
+                        out[k * VIEWS + lane] = first;
+                    }
+                }
+            },
+        );
+}
+
 /// A camera-space vertex, computed the same way on both paths (bit-identical inputs to
 /// [`Frame::snap`]).
 #[inline(always)]
