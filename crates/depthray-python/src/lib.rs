@@ -878,6 +878,7 @@ impl Scene {
                     })
                 })
             })?
+            .map_err(err)?
             .map_err(err)?;
         let (h, w) = cams
             .first()

@@ -85,22 +85,28 @@ fn assert_many_is_each(name: &str, mesh: Arc<Mesh>, methods: &[Method], w: u32, 
                 assert_eq!(got.stats.hit_pixels, one.stats.hit_pixels, "{what}");
                 hits += got.stats.hit_pixels;
             }
-            assert!(hits > 0, "{name}, {}: nothing seen", method.name());
+            // (`zbuffer-naive` covers no pixel of triangles smaller than a pixel.)
+            let holes = method == Method::ZbufferNaive;
+            assert!(holes || hits > 0, "{name}, {}: nothing seen", method.name());
         }
     }
 }
 
 #[test]
 fn render_many_equals_each_view_alone_on_generated_meshes() {
-    // 64x48 px < 20480 triangles: `raster` takes its pass of several views.
+    // 32x24 px, 81920 triangles: `raster` takes its passes of several views (over 32
+    // triangles per pixel, `SHARED_PASS_TRIANGLES_PER_PIXEL`).
+    let fine = Arc::new(icosphere(6, 1.0));
+    assert_many_is_each("icosphere 6", fine, &Method::ALL, 32, 24);
+    let bumpy = Arc::new(perturbed_icosphere(6, 1.0, 0.05));
+    assert_many_is_each("perturbed", bumpy, &Method::ALL, 24, 24);
+    // Fewer triangles per pixel: one view after the other, in the mesh's order or in cluster
+    // order.
     let sphere = Arc::new(icosphere(5, 1.0));
-    assert_many_is_each("icosphere", sphere, &Method::ALL, 64, 48);
-    let bumpy = Arc::new(perturbed_icosphere(5, 1.0, 0.05));
-    assert_many_is_each("perturbed", bumpy.clone(), &Method::ALL, 40, 40);
-    // More pixels than triangles: one view after the other, in cluster order.
+    assert_many_is_each("icosphere 5", sphere.clone(), &Method::ALL, 64, 48);
     assert_many_is_each(
-        "perturbed, large",
-        bumpy,
+        "icosphere 5, large",
+        sphere,
         &[Method::Raster, Method::Auto],
         200,
         160,
@@ -116,8 +122,8 @@ fn render_many_equals_each_view_alone_on_generated_meshes() {
         "moved",
         far,
         &[Method::Raster, Method::Bvh, Method::Naive],
-        48,
-        48,
+        12,
+        12,
     );
 }
 
@@ -144,7 +150,9 @@ fn render_many_equals_each_view_alone_on_real_meshes() {
             .unwrap()
             .mesh,
     );
-    assert_many_is_each("dragon", dragon, &[Method::Raster], 256, 256);
+    for side in [64, 128, 256] {
+        assert_many_is_each("dragon", dragon.clone(), &[Method::Raster], side, side);
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use super::frame::Frame;
 use super::tile::top_left_bias;
 use super::triangle::{centre_box, doubled_area, orient, set_plane};
-use super::vertex::{unpack_xy, XyView, CLIPPED, VIEWS};
+use super::vertex::{unpack_xy, Corners, ViewsVertex, CLIPPED, VIEWS};
 use super::vocab::{clamp_key, Setup, CLUSTER, TILE};
 
 /// Most pixel centres in the box of a triangle rasterized in the setup pass.
@@ -105,17 +105,17 @@ impl BoxBlock {
 #[inline(always)]
 pub(super) fn box_lanes(
     frame: &Frame,
-    v: XyView,
+    v: impl Corners,
     block: &[[u32; 3]; BOX_LANES],
     len: usize,
 ) -> BoxBlock {
     pub(super) const L: usize = BOX_LANES;
-    let last = v.len() - 1;
+    let last = v.count() - 1;
     let mut x = [[0i32; L]; 3];
     let mut y = [[0i32; L]; 3];
     for l in 0..L {
         for c in 0..3 {
-            (x[c][l], y[c][l]) = unpack_xy(v.get((block[l][c] as usize).min(last)));
+            (x[c][l], y[c][l]) = v.xy((block[l][c] as usize).min(last));
         }
     }
     let mut out = BoxBlock {
@@ -161,33 +161,26 @@ crate::simd_dispatch! {
     /// whose box holds a pixel centre, as [`box_lanes`] decides it (every view has the size
     /// of `frame`, so the boxes are the same integer operations). A view's block without the
     /// bit is one the setup pass drops whole, so it skips it without gathering its corners.
-    /// Lanes are views (a triangle's corners are three loads of one cache line each), not
+    /// Lanes are views (a triangle's corners are three loads of one line each), not
     /// triangles: no gathers.
-    pub(super) fn view_masks(frame: &Frame, xy: &[u64], tris: &[[u32; 3]], live: &mut [u8]) -> () {
+    pub(super) fn view_masks(frame: &Frame, xy: &[ViewsVertex], tris: &[[u32; 3]], live: &mut [u8]) -> () {
         view_masks_body(frame, xy, tris, live)
     }
 }
 
 #[inline(always)]
-fn view_masks_body(frame: &Frame, xy: &[u64], tris: &[[u32; 3]], live: &mut [u8]) {
-    let n = xy.len() / VIEWS;
-    if n == 0 {
+fn view_masks_body(frame: &Frame, xy: &[ViewsVertex], tris: &[[u32; 3]], live: &mut [u8]) {
+    let Some(last) = xy.len().checked_sub(1) else {
         live.fill(0);
         return;
-    }
-    let last = n - 1;
-    let corner = |k: u32| -> &[u64; VIEWS] {
-        let k = (k as usize).min(last);
-        xy[k * VIEWS..k * VIEWS + VIEWS].try_into().unwrap()
     };
     for (block, out) in tris.chunks(BOX_LANES).zip(live.iter_mut()) {
         let mut any = [false; VIEWS];
         for t in block {
-            let (a, b, c) = (corner(t[0]), corner(t[1]), corner(t[2]));
+            let [a, b, c] = t.map(|k| &xy[(k as usize).min(last)]);
             for j in 0..VIEWS {
-                let (xa, ya) = unpack_xy(a[j]);
-                let (xb, yb) = unpack_xy(b[j]);
-                let (xc, yc) = unpack_xy(c[j]);
+                let ((xa, ya), (xb, yb), (xc, yc)) =
+                    (unpack_xy(a[j]), unpack_xy(b[j]), unpack_xy(c[j]));
                 let xmin = xa.min(xb).min(xc);
                 let [u0, u1, v0, v1] = centre_box(
                     frame,

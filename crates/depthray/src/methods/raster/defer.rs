@@ -7,7 +7,7 @@ use super::cluster::Source;
 use super::frame::Frame;
 use super::tile::{raster, Sink, TileRect};
 use super::triangle::{doubled_area, least, no_sampled_row, orient, set_plane};
-use super::vertex::{Vertices, XyView};
+use super::vertex::Vertices;
 use super::vocab::{round_down_f32, ClusterRef, TILE};
 
 /// The reference of an unclipped block with a survivor when it is deferred: it faces away
@@ -78,7 +78,7 @@ pub fn draw_cluster<S: Sink>(cv: &ClusterView, first: usize, r: &TileRect, sink:
     } = *cv;
     let end = (first + BOX_LANES).min(src.tris.len());
     let full = padded(&src.tris[first..end]);
-    let bb = box_lanes(frame, XyView::of(&verts.xy), &full, end - first);
+    let bb = box_lanes(frame, &verts.xy[..], &full, end - first);
     debug_assert!(bb.clipped == 0);
     let cover = block_cover(frame, &bb);
     let index = |l: usize| src.index(first + l);

@@ -15,9 +15,9 @@ use super::cull::ViewCull;
 use super::defer::{draw_cluster, ClusterView};
 use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Resolve};
-use super::setup::{setup_chunk, ChunkView};
+use super::setup::{setup_chunk, setup_chunk_views, ChunkView};
 use super::tile::{raster, Coarse, CountSink, CountedZ, Sink, TileRect, ZSink, SLACK};
-use super::vertex::{transform_vertices, transform_views, Vertices, XyView, VIEWS};
+use super::vertex::{transform_vertices, transform_views, Vertices, ViewsVertex, ViewsXy, VIEWS};
 use super::vocab::{Setup, Tiling, CLUSTER, TILE};
 use crate::camera::Camera;
 use crate::image::DepthImage;
@@ -50,7 +50,7 @@ pub struct Raster {
 struct Scratch {
     verts: Vertices,
     /// The interleaved positions of a pass of several views ([`transform_views`]).
-    many_xy: Vec<u64>,
+    many_xy: Vec<ViewsVertex>,
     bins: Vec<Bins>,
     tmp: Vec<Vec<Setup>>,
 }
@@ -70,6 +70,19 @@ struct Prepared<'a> {
 /// save (see [`super::cluster`]).
 fn clusters_apply(pixels: u64, triangles: usize) -> bool {
     pixels >= triangles as u64
+}
+
+/// Triangles per traced pixel centre from which views render in passes of several
+/// ([`Renderer::render_many`]): then most of a view's blocks of triangles cover no centre and
+/// the shared box test drops them unread. Below (the Dragon at 256², the Bunny at 64²) most
+/// blocks hold a centre in every view, and the shared test and the gathers from interleaved
+/// positions cost more than the shared read of the mesh saves.
+pub const SHARED_PASS_TRIANGLES_PER_PIXEL: u64 = 32;
+
+/// Whether views of `pixels` traced centres of a mesh of `triangles` render in passes of
+/// several (see [`SHARED_PASS_TRIANGLES_PER_PIXEL`]).
+fn shared_pass_applies(pixels: u64, triangles: usize) -> bool {
+    triangles as u64 >= SHARED_PASS_TRIANGLES_PER_PIXEL * pixels
 }
 
 /// Views that amortize the cluster order: it and its boxes cost about what a few large views
@@ -164,7 +177,7 @@ impl Raster {
             pose: &camera.pose,
             src,
             verts,
-            xy: XyView::of(&verts.xy),
+            xy: &verts.xy[..],
             live: None,
             tiling,
             stride,
@@ -360,8 +373,8 @@ impl Renderer for Raster {
         self.render_with(camera, opts, self.use_clusters(pixels))
     }
 
-    /// Views with fewer pixel centres than the mesh has triangles (the mesh's order, not the
-    /// clusters'), of one size, in passes of up to [`VIEWS`]: each pass transforms every
+    /// Views of one size with many triangles per pixel centre
+    /// ([`SHARED_PASS_TRIANGLES_PER_PIXEL`]; the mesh's order), in passes of up to [`VIEWS`]: each pass transforms every
     /// vertex for all its views in one read of the positions, then takes each chunk of
     /// triangles once for all of them — the box test over the views' lanes
     /// ([`view_masks`]) and each view's setup of the blocks that test keeps — and draws the
@@ -375,7 +388,10 @@ impl Renderer for Raster {
         let (w, h) = (first.width, first.height);
         let pixels = w as u64 * (h as u64).div_ceil(stride as u64);
         let same_size = cameras.iter().all(|c| (c.width, c.height) == (w, h));
-        if cameras.len() < 2 || !same_size || clusters_apply(pixels, self.mesh.num_triangles()) {
+        if cameras.len() < 2
+            || !same_size
+            || !shared_pass_applies(pixels, self.mesh.num_triangles())
+        {
             return cameras.iter().map(|c| self.render(c, opts)).collect();
         }
         cameras
@@ -431,13 +447,13 @@ impl Raster {
                         pose: &poses[j],
                         src,
                         verts: keys[j],
-                        xy: XyView::interleaved(&xy, j),
+                        xy: ViewsXy { xy: &xy, lane: j },
                         live: Some((live, 1 << j)),
                         tiling,
                         stride,
                         cull: None,
                     };
-                    setup_chunk(&view, c * TRI_CHUNK, tris, bin, tmp);
+                    setup_chunk_views(&view, c * TRI_CHUNK, tris, bin, tmp);
                 }
             });
         let prepare_s = t0.elapsed().as_secs_f64() / cameras.len() as f64;
@@ -456,8 +472,10 @@ impl Raster {
                 self.draw(&p, camera, opts, prepare_s)
             })
             .collect();
-        scratch[0].many_xy = xy;
-        scratch[0].tmp = tmps;
+        // Into the scratch that the pool hands out first next time (it is a stack).
+        let top = scratch.len() - 1;
+        scratch[top].many_xy = xy;
+        scratch[top].tmp = tmps;
         for s in scratch {
             self.give_scratch(s);
         }

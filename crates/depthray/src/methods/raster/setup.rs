@@ -9,20 +9,20 @@ use super::cull::{Verdict, ViewCull};
 use super::defer::deferred;
 use super::frame::Frame;
 use super::triangle::{no_sampled_row, orient, set_plane, setup_shape};
-use super::vertex::{to_camera, Vertices, XyView};
+use super::vertex::{to_camera, Corners, Vertices, ViewsXy};
 use super::vocab::{Setup, Tiling, CLUSTER};
 use crate::camera::Pose;
 use crate::simd::prefetch;
 
 /// What every chunk of a view's setup pass shares.
-pub struct ChunkView<'a> {
+pub struct ChunkView<'a, C: Corners = &'a [u64]> {
     pub frame: &'a Frame,
     pub pose: &'a Pose,
     pub src: Source<'a>,
     /// The depth keys (and, in a single view's pass, the positions `xy` reads).
     pub verts: &'a Vertices,
     /// The snapped positions.
-    pub xy: XyView<'a>,
+    pub xy: C,
     /// In a pass of several views: this chunk's block masks and this view's
     /// bit; a block without it is dropped unread (see
     /// [`super::boxes::view_masks`]).
@@ -49,9 +49,23 @@ crate::simd_dispatch! {
     }
 }
 
+crate::simd_dispatch! {
+    /// [`setup_chunk`] for one view of a pass of several (interleaved positions, block
+    /// masks).
+    pub fn setup_chunk_views(
+        view: &ChunkView<'_, ViewsXy<'_>>,
+        first: usize,
+        tris: &[[u32; 3]],
+        bins: &mut Bins,
+        tmp: &mut Vec<Setup>
+    ) -> () {
+        setup_chunk_body(view, first, tris, bins, tmp)
+    }
+}
+
 #[inline(always)]
-fn setup_chunk_body(
-    view: &ChunkView,
+fn setup_chunk_body<C: Corners>(
+    view: &ChunkView<'_, C>,
     first: usize,
     tris: &[[u32; 3]],
     bins: &mut Bins,
@@ -76,7 +90,7 @@ fn setup_chunk_body(
     };
     let vkey = &verts.key[..];
     let live_block = |bi: usize| live.is_none_or(|(m, bit)| m[bi] & bit != 0);
-    if !v.is_empty() {
+    if v.count() != 0 {
         let blocks = tris.chunks(BOX_LANES);
         for (bi, block) in blocks.enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's

@@ -37,83 +37,79 @@ pub fn unpack_xy(p: u64) -> (i32, i32) {
     (p as u32 as i32, (p >> 32) as u32 as i32)
 }
 
-/// The snapped positions of one view, read as `xy[(k << shift) + lane]` for vertex `k`: the
-/// view's own [`Vertices::xy`] (`shift` 0, `lane` 0), or one lane of the positions of
-/// [`VIEWS`] views interleaved vertex by vertex ([`transform_views`]).
-/// Invariant: `lane < 1 << shift` and `xy.len()` is a multiple of `1 << shift`.
-#[derive(Clone, Copy)]
-pub struct XyView<'a> {
-    xy: &'a [u64],
-    shift: u32,
-    lane: usize,
-}
-
-impl<'a> XyView<'a> {
-    /// A view's own positions.
-    pub fn of(xy: &'a [u64]) -> XyView<'a> {
-        XyView {
-            xy,
-            shift: 0,
-            lane: 0,
-        }
-    }
-
-    /// View `lane` of the interleaved positions of [`transform_views`].
-    pub fn interleaved(xy: &'a [u64], lane: usize) -> XyView<'a> {
-        assert!(lane < VIEWS && xy.len() % VIEWS == 0);
-        XyView {
-            xy,
-            shift: VIEWS.trailing_zeros(),
-            lane,
-        }
-    }
-
-    /// Vertices in the view.
-    #[inline(always)]
-    pub fn len(&self) -> usize {
-        self.xy.len() >> self.shift
-    }
-
-    #[inline(always)]
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
+/// Where the box pass reads a view's snapped corners: its own [`Vertices::xy`], or one lane
+/// of the positions of several views interleaved vertex by vertex ([`ViewsXy`]). Generic, so
+/// that each form compiles to its own gathers.
+pub trait Corners: Copy + Sync {
+    /// Vertices.
+    fn count(self) -> usize;
+    /// Vertex `k`'s snapped `(x, y)`, `k < count()`.
+    fn xy(self, k: usize) -> (i32, i32);
     /// Where vertex `k`'s position is (for a prefetch; any `k`).
-    #[inline(always)]
-    pub fn ptr(&self, k: usize) -> *const u64 {
-        self.xy.as_ptr().wrapping_add((k << self.shift) + self.lane)
-    }
+    fn ptr(self, k: usize) -> *const u8;
+}
 
-    /// Vertex `k`'s position; `k` below [`XyView::len`] (checked in debug builds only, so
-    /// that the box pass's gathers carry no bounds checks).
+impl Corners for &[u64] {
     #[inline(always)]
-    pub fn get(&self, k: usize) -> u64 {
-        debug_assert!(k < self.len());
-        // SAFETY: `k < len = xy.len() >> shift` and `lane < 1 << shift` (the invariant), so
-        // the index is below `xy.len()`.
-        unsafe { *self.xy.get_unchecked((k << self.shift) + self.lane) }
+    fn count(self) -> usize {
+        self.len()
+    }
+    #[inline(always)]
+    fn xy(self, k: usize) -> (i32, i32) {
+        unpack_xy(self[k])
+    }
+    #[inline(always)]
+    fn ptr(self, k: usize) -> *const u8 {
+        self.as_ptr().wrapping_add(k) as *const u8
     }
 }
 
-/// Views whose vertices one pass of [`transform_views`] interleaves (a cache line of
-/// positions per vertex).
+/// Views whose vertices one pass of [`transform_views`] interleaves (one 64-byte line per
+/// vertex).
 pub const VIEWS: usize = 8;
 const _: () = assert!(VIEWS <= 8 && VIEWS.is_power_of_two()); // one `u8` mask of views
 
+/// Snapped positions of [`VIEWS`] views of one vertex ([`pack_xy`], as in [`Vertices::xy`]:
+/// one 64-bit gather lane per corner in the box pass; `x` and `y` in separate lanes took
+/// twice the gathers).
+pub type ViewsVertex = [u64; VIEWS];
+
+/// One view (`lane`) of interleaved positions.
+#[derive(Clone, Copy)]
+pub struct ViewsXy<'a> {
+    pub xy: &'a [ViewsVertex],
+    pub lane: usize,
+}
+
+impl Corners for ViewsXy<'_> {
+    #[inline(always)]
+    fn count(self) -> usize {
+        self.xy.len()
+    }
+    #[inline(always)]
+    fn xy(self, k: usize) -> (i32, i32) {
+        unpack_xy(self.xy[k][self.lane & (VIEWS - 1)])
+    }
+    #[inline(always)]
+    fn ptr(self, k: usize) -> *const u8 {
+        self.xy.as_ptr().wrapping_add(k) as *const u8
+    }
+}
+
 /// Every vertex of `positions` in each of up to [`VIEWS`] views (`frames[j]`, `poses[j]`):
-/// the snapped positions interleaved into `xy` (vertex `k` of view `j` at `k * VIEWS + j`;
-/// lanes past the last view repeat view 0), the depth keys into `keys[j]`; each bit for bit
-/// what [`transform_vertices`] gives. The positions are read once for all the views.
+/// the snapped positions interleaved into `xy` (lanes past the last view repeat view 0),
+/// the depth keys into `keys[j]`; each bit for bit what [`transform_vertices`] gives. The
+/// positions are read once for all the views, and a block of vertices is written for every
+/// view before the next is read.
 pub fn transform_views(
     frames: &[Frame],
     poses: &[Pose],
     positions: &[[f32; 3]],
-    xy: &mut Vec<u64>,
+    xy: &mut Vec<ViewsVertex>,
     keys: &mut [&mut Vec<f64>],
 ) {
     let n = positions.len();
-    xy.resize(n * VIEWS, 0);
+    xy.resize(n, [0; VIEWS]);
     let chunks = n.div_ceil(VERTEX_CHUNK);
     let mut cols: Vec<Vec<&mut [f64]>> = (0..chunks).map(|_| Vec::new()).collect();
     for k in keys.iter_mut() {
@@ -122,27 +118,54 @@ pub fn transform_views(
             cols[c].push(part);
         }
     }
-    xy.par_chunks_mut(VERTEX_CHUNK * VIEWS)
+    xy.par_chunks_mut(VERTEX_CHUNK)
         .zip(positions.par_chunks(VERTEX_CHUNK))
         .zip(cols.into_par_iter())
-        .for_each_init(
-            || vec![0u64; VERTEX_CHUNK],
-            |own, ((out, pos), mut keys)| {
-                let own = &mut own[..pos.len()];
-                for (j, key) in keys.iter_mut().enumerate() {
-                    transform_chunk(&frames[j], &poses[j], pos, own, key);
-                    for (k, &p) in own.iter().enumerate() {
-                        out[k * VIEWS + j] = p;
-                    }
+        .for_each(|((out, pos), mut keys)| {
+            transform_views_chunk(frames, poses, pos, out, &mut keys)
+        });
+}
+
+crate::simd_dispatch! {
+    /// [`transform_views`] on one chunk, compiled per SIMD level (the operations of
+    /// [`transform_chunk`]).
+    fn transform_views_chunk(
+        frames: &[Frame],
+        poses: &[Pose],
+        pos: &[[f32; 3]],
+        out: &mut [ViewsVertex],
+        keys: &mut [&mut [f64]]
+    ) -> () {
+        const L: usize = VERTEX_LANES;
+        let n = pos.len();
+        let mut i = 0;
+        while i < n {
+            let m = L.min(n - i);
+            let mut p = [[0.0f64; 3]; L];
+            for l in 0..m {
+                let q = pos[i + l];
+                p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
+            }
+            let mut block = [[0u64; VIEWS]; L];
+            for (j, key) in keys.iter_mut().enumerate() {
+                let (oxy, okey) = match frames[j].projection {
+                    Projection::Perspective => snap_lanes::<true>(&frames[j], &poses[j], &p),
+                    Projection::Orthographic => snap_lanes::<false>(&frames[j], &poses[j], &p),
+                };
+                for l in 0..L {
+                    block[l][j] = oxy[l];
                 }
-                for k in 0..pos.len() {
-                    let first = out[k * VIEWS];
-                    for lane in frames.len()..VIEWS {
-                        out[k * VIEWS + lane] = first;
-                    }
+                key[i..i + m].copy_from_slice(&okey[..m]);
+            }
+            for v in block.iter_mut() {
+                for j in frames.len()..VIEWS {
+                    v[j] = v[0];
                 }
-            },
-        );
+            }
+            out[i..i + m].copy_from_slice(&block[..m]);
+            i += m;
+        }
+    }
 }
 
 /// A camera-space vertex, computed the same way on both paths (bit-identical inputs to
@@ -194,6 +217,35 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
 ) {
     pub(super) const L: usize = VERTEX_LANES;
     let n = pos.len();
+    let mut i = 0;
+    while i < n {
+        let m = L.min(n - i);
+        let mut p = [[0.0f64; 3]; L];
+        for l in 0..m {
+            let q = pos[i + l];
+            p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
+        }
+        let (oxy, okey) = snap_lanes::<PERSPECTIVE>(frame, pose, &p);
+        if m == L {
+            // Constant lengths: vector stores, not `memcpy` calls.
+            out_xy[i..i + L].copy_from_slice(&oxy);
+            out_key[i..i + L].copy_from_slice(&okey);
+        } else {
+            out_xy[i..i + m].copy_from_slice(&oxy[..m]);
+            out_key[i..i + m].copy_from_slice(&okey[..m]);
+        }
+        i += m;
+    }
+}
+
+/// Vertices `p` (one block of [`VERTEX_LANES`]) snapped: positions ([`pack_xy`]) and keys.
+#[inline(always)]
+pub(super) fn snap_lanes<const PERSPECTIVE: bool>(
+    frame: &Frame,
+    pose: &Pose,
+    p: &[[f64; 3]; VERTEX_LANES],
+) -> ([u64; VERTEX_LANES], [f64; VERTEX_LANES]) {
+    pub(super) const L: usize = VERTEX_LANES;
     let one = frame.one as f64;
     let (ox, oy) = (frame.ox as f64, frame.oy as f64);
     let (c0, ax, ay, az) = (pose.center, pose.x_axis, pose.y_axis, pose.z_axis);
@@ -208,60 +260,43 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
         pl[0] == [0.0, 0.0, 1.0, 0.0] && pl[1..].iter().all(|q| q[2] == 0.0)
     });
     debug_assert!(pl[1][1] == 0.0 && pl[2][1] == 0.0 && pl[3][0] == 0.0 && pl[4][0] == 0.0);
-    let mut i = 0;
-    while i < n {
-        let m = L.min(n - i);
-        let mut p = [[0.0f64; 3]; L];
-        for l in 0..m {
-            let q = pos[i + l];
-            p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
-        }
-        let mut oxy = [0u64; L];
-        let mut okey = [0.0f64; L];
-        for l in 0..L {
-            // `Pose::camera_from_world`: d = p - center, then dots with the axes.
-            let d = [p[l][0] - c0.x, p[l][1] - c0.y, p[l][2] - c0.z];
-            let x = d[0] * ax.x + d[1] * ax.y + d[2] * ax.z;
-            let y = d[0] * ay.x + d[1] * ay.y + d[2] * ay.z;
-            let z = d[0] * az.x + d[1] * az.y + d[2] * az.z;
-            // `Frame::inside`.
-            let inside = if PERSPECTIVE {
-                (z + pl[0][3] >= 0.0)
-                    & (pl[1][0] * x + pl[1][2] * z >= 0.0)
-                    & (pl[2][0] * x + pl[2][2] * z >= 0.0)
-                    & (pl[3][1] * y + pl[3][2] * z >= 0.0)
-                    & (pl[4][1] * y + pl[4][2] * z >= 0.0)
-            } else {
-                (z >= 0.0)
-                    & (pl[1][0] * x + pl[1][3] >= 0.0)
-                    & (pl[2][0] * x + pl[2][3] >= 0.0)
-                    & (pl[3][1] * y + pl[3][3] >= 0.0)
-                    & (pl[4][1] * y + pl[4][3] >= 0.0)
-            };
-            // `Frame::snap`.
-            let (xs, ys, k) = if PERSPECTIVE {
-                let iz = 1.0 / z;
-                (
-                    frame.fx * x * iz + frame.cx,
-                    frame.fy * y * iz + frame.cy,
-                    -iz,
-                )
-            } else {
-                (frame.fx * x + frame.cx, frame.fy * y + frame.cy, z)
-            };
-            let sx = round_ne((xs - ox) * one) as i32;
-            let sy = round_ne((ys - oy) * one) as i32;
-            oxy[l] = pack_xy(if inside { sx } else { CLIPPED }, sy);
-            okey[l] = k;
-        }
-        if m == L {
-            // Constant lengths: vector stores, not `memcpy` calls.
-            out_xy[i..i + L].copy_from_slice(&oxy);
-            out_key[i..i + L].copy_from_slice(&okey);
+    let mut oxy = [0u64; L];
+    let mut okey = [0.0f64; L];
+    for l in 0..L {
+        // `Pose::camera_from_world`: d = p - center, then dots with the axes.
+        let d = [p[l][0] - c0.x, p[l][1] - c0.y, p[l][2] - c0.z];
+        let x = d[0] * ax.x + d[1] * ax.y + d[2] * ax.z;
+        let y = d[0] * ay.x + d[1] * ay.y + d[2] * ay.z;
+        let z = d[0] * az.x + d[1] * az.y + d[2] * az.z;
+        // `Frame::inside`.
+        let inside = if PERSPECTIVE {
+            (z + pl[0][3] >= 0.0)
+                & (pl[1][0] * x + pl[1][2] * z >= 0.0)
+                & (pl[2][0] * x + pl[2][2] * z >= 0.0)
+                & (pl[3][1] * y + pl[3][2] * z >= 0.0)
+                & (pl[4][1] * y + pl[4][2] * z >= 0.0)
         } else {
-            out_xy[i..i + m].copy_from_slice(&oxy[..m]);
-            out_key[i..i + m].copy_from_slice(&okey[..m]);
-        }
-        i += m;
+            (z >= 0.0)
+                & (pl[1][0] * x + pl[1][3] >= 0.0)
+                & (pl[2][0] * x + pl[2][3] >= 0.0)
+                & (pl[3][1] * y + pl[3][3] >= 0.0)
+                & (pl[4][1] * y + pl[4][3] >= 0.0)
+        };
+        // `Frame::snap`.
+        let (xs, ys, k) = if PERSPECTIVE {
+            let iz = 1.0 / z;
+            (
+                frame.fx * x * iz + frame.cx,
+                frame.fy * y * iz + frame.cy,
+                -iz,
+            )
+        } else {
+            (frame.fx * x + frame.cx, frame.fy * y + frame.cy, z)
+        };
+        let sx = round_ne((xs - ox) * one) as i32;
+        let sy = round_ne((ys - oy) * one) as i32;
+        oxy[l] = pack_xy(if inside { sx } else { CLIPPED }, sy);
+        okey[l] = k;
     }
+    (oxy, okey)
 }
