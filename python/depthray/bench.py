@@ -8,8 +8,13 @@ from the system). Peers that are not installed are skipped and the report says s
 Method, per mesh and thread count:
 
 - every runner (depthray method or peer) is prepared once per mesh (the *build*: BVH build,
-  scene commit) and renders every view of each job; runners alternate within each of
-  ``--repeat`` rounds after a warm-up round, and the best round is reported;
+  scene commit) and renders every view of each job, one view at a time — or, for the
+  ``... many`` runners, all of them in one ``Scene.render_many`` call; runners alternate
+  within each of ``--repeat`` rounds (at least 3) after a warm-up round, and the median round
+  is reported;
+- a *floor* is timed in the same rounds: numpy reading the mesh's float32 positions and its
+  indices once and writing one image, per view — what any renderer must at least move — and
+  each runner's time per view is reported as a multiple of it;
 - peers get the rays depthray's cameras define (origins and unit directions, made before
   the clock starts: "trace" times exclude making rays) and their hit distance is turned into
   depthray's z depth, so every image is compared pixel by pixel with Embree's (hit-mask
@@ -46,6 +51,8 @@ from depthray.bench_report import JOBS
 MESHES = {"bunny": "bun_zipper.ply", "dragon": "dragon_vrip.ply.gz"}
 # (name, preset, size, projection)
 # depthray methods benchmarked when present, with a cap on rays x triangles for the slow ones.
+# Methods also benchmarked through `Scene.render_many` (every view of a job in one call).
+MANY = ["auto", "raster"]
 OURS = [("auto", None), ("bvh", None), ("raster", None), ("enhanced-fast", 1e11), ("enhanced", 1e10)]
 
 
@@ -84,6 +91,8 @@ class Runner:
     build: Callable[..., object]
     render: Callable[[object, dict], Tuple[np.ndarray, np.ndarray]]
     note: str = ""
+    #: renders every view of a job in one call, when set (then ``render`` is not used)
+    render_all: Optional[Callable[[object, List[dict]], List[Tuple[np.ndarray, np.ndarray]]]] = None
 
 
 def _ours(method: str, threads: int) -> Runner:
@@ -94,6 +103,29 @@ def _ours(method: str, threads: int) -> Runner:
         r = scene.render(view["camera"], threads=threads, full=True)
         return r.depth, r.triangle_id
     return Runner(method, "depthray", build, render)
+
+
+def _ours_many(method: str, threads: int) -> Runner:
+    """``method`` rendering every view of a job in one ``Scene.render_many`` call (depth only:
+    a pixel's id is 0 where it hits, -1 where it misses, enough for the mask comparisons)."""
+    def build(V, F, mesh, views=1, size=256):
+        return Scene(mesh, method, views, size, size)
+
+    def render_all(scene, views):
+        stack = scene.render_many([v["camera"] for v in views], threads=threads)
+        return [(z, np.where(np.isfinite(z), 0, -1).astype(np.int32)) for z in stack]
+    return Runner(f"{method} many", "depthray", build, lambda s, v: render_all(s, [v])[0],
+                  render_all=render_all)
+
+
+def floor_per_view(V32: np.ndarray, F: np.ndarray, out: np.ndarray) -> float:
+    """Seconds to read the positions and the indices once and write one image (numpy, one
+    thread): the least a view of this mesh moves."""
+    t0 = time.perf_counter()
+    np.add.reduce(V32.ravel())
+    np.bitwise_or.reduce(F.ravel())
+    out.fill(np.inf)
+    return time.perf_counter() - t0
 
 
 def _peer_z(t: np.ndarray, hit: np.ndarray, view: dict) -> np.ndarray:
@@ -237,6 +269,10 @@ class Result:
     per_view_s: float
     total_s: float
     mrays_s: float
+    #: the floor's time per view (see :func:`floor_per_view`), median over the rounds
+    floor_per_view_s: Optional[float] = None
+    #: per_view_s / floor_per_view_s
+    floor_multiple: Optional[float] = None
     mask_mismatch_vs_embree: Optional[int] = None
     max_rel_depth_err_vs_embree: Optional[float] = None
     # Pixels hit by both whose depths differ by more than DEPTH_DIFF_REL (relative).
@@ -272,13 +308,20 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     label, preset, size, projection = job
     views = _views(mesh, preset, size, projection, {r.name: True for r in runners})
     n = len(views)
-    best: Dict[str, Tuple[float, float]] = {}
+    rounds: Dict[str, List[Tuple[float, float]]] = {}
     images: Dict[str, List[Tuple[np.ndarray, np.ndarray]]] = {}
-    for rnd in range(repeat + 1):  # round 0 is the warm-up
+    V32 = np.ascontiguousarray(mesh.vertices if V is None else V, np.float32)
+    F32 = np.ascontiguousarray(mesh.faces if F is None else F, np.int32)
+    frame = np.empty((size, size), np.float32)
+    floors: List[float] = []
+    for rnd in range(max(3, repeat) + 1):  # round 0 is the warm-up
         # Each round starts with the next runner: the first of a round follows the previous
         # round's last (often a peer whose thread pool is still winding down), and a method
         # always in that place measured up to 15 % slower than the same method beside it.
         k = rnd % len(runners)
+        floor = min(floor_per_view(V32, F32, frame) for _ in range(3))
+        if rnd > 0:
+            floors.append(floor)
         for r in runners[k:] + runners[:k]:
             # Let the previous runner's worker threads go idle first: thread pools that spin
             # after a parallel region (TBB under Embree and Open3D, Dr.Jit's) otherwise take a
@@ -287,18 +330,24 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
             t0 = time.perf_counter()
             state = r.build(V, F, mesh, n, size)
             build = time.perf_counter() - t0
-            outs, t_views = [], 0.0
-            for v in views:
+            if r.render_all is not None:
                 t1 = time.perf_counter()
-                outs.append(r.render(state, v))
-                t_views += time.perf_counter() - t1
+                outs = r.render_all(state, views)
+                t_views = time.perf_counter() - t1
+            else:
+                outs, t_views = [], 0.0
+                for v in views:
+                    t1 = time.perf_counter()
+                    outs.append(r.render(state, v))
+                    t_views += time.perf_counter() - t1
             del state
             if rnd == 0:
                 images[r.name] = outs
                 continue
-            prev = best.get(r.name)
-            if prev is None or build + t_views < prev[0] + prev[1]:
-                best[r.name] = (build, t_views)
+            rounds.setdefault(r.name, []).append((build, t_views))
+    # The median round by total time (build + views).
+    best = {name: sorted(rs, key=sum)[len(rs) // 2] for name, rs in rounds.items()}
+    floor_s = float(np.median(floors))
     # Agreement: with Embree (embreex, else Open3D) on every pixel, with naive on sampled rows
     # of the first view.
     ref_name = next((p for p in ("embreex", "Open3D") if p in images), None)
@@ -311,7 +360,8 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
     for r in runners:
         build, t_views = best[r.name]
         res = Result(mesh_name, mesh.num_triangles, label, threads, r.name, r.kind, build,
-                     t_views / n, build + t_views, n * size * size / t_views / 1e6, note=r.note)
+                     t_views / n, build + t_views, n * size * size / t_views / 1e6,
+                     floor_per_view_s=floor_s, floor_multiple=t_views / n / floor_s, note=r.note)
         if ref_name and r.name != ref_name:
             mm, err, far = 0, None, 0
             for (z, ids), (rz, rids) in zip(images[r.name], images[ref_name]):
@@ -327,7 +377,7 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
         res.naive_rows = len(range(0, size, naive_stride))
         results.append(res)
         log(f"  {label:16} {threads}T {r.name:14} build {build:8.4f} s  {1e3 * res.per_view_s:9.2f} ms/view  "
-            f"total {res.total_s:8.4f} s  {res.mrays_s:8.1f} Mrays/s  mism(embree) {res.mask_mismatch_vs_embree}")
+            f"total {res.total_s:8.4f} s  {res.floor_multiple:6.1f}x floor  mism(embree) {res.mask_mismatch_vs_embree}")
     return results
 
 
@@ -381,7 +431,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(prog="depthray bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--meshes", default=None, help="folder with bun_zipper.ply and dragon_vrip.ply.gz")
     ap.add_argument("--models", default="bunny,dragon")
-    ap.add_argument("--jobs", default="all", help="comma-separated job indices (0-3) or 'all'")
+    ap.add_argument("--jobs", default="all", help="comma-separated job indices (0-6, see bench_report.JOBS) or 'all'")
     ap.add_argument("--threads", default=f"1,{os.cpu_count()}")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-memory", action="store_true")
@@ -428,6 +478,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 size = job[2]
                 ours = [_ours(m, threads) for m, cap in OURS if m in depthray.METHODS
                         and (cap is None or mesh.num_triangles * size * size < cap)]
+                ours += [_ours_many(m, threads) for m in MANY]
                 results += run_job(model, mesh, V, F, job, threads, ours + peers, a.repeat, log)
         if not a.no_memory:
             names = [m for m, cap in OURS if m in depthray.METHODS and (cap is None or mesh.num_triangles * 1024**2 < cap)]
@@ -467,8 +518,8 @@ def _markdown(rep: dict) -> str:
         L += ["Peers not installed: " + "; ".join(rep["missing_peers"]), ""]
     res = rep["results"]
     keys = sorted({(r["mesh"], r["job"], r["threads"]) for r in res}, key=lambda k: (k[0], k[2], k[1]))
-    L += [f"| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | mask ≠ Embree | max rel. depth err vs Embree | depth ≠ Embree (> {DEPTH_DIFF_LABEL}) | mask ≠ naive (rows) |",
-          "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    L += [f"| mesh | job | threads | runner | build s | ms/view | total s | Mrays/s | ratio to fastest peer (total / per view) | × floor | mask ≠ Embree | max rel. depth err vs Embree | depth ≠ Embree (> {DEPTH_DIFF_LABEL}) | mask ≠ naive (rows) |",
+          "|---|---|---:|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
     for key in keys:
         rows = [r for r in res if (r["mesh"], r["job"], r["threads"]) == key]
         peers = [r for r in rows if r["kind"] == "peer"]
@@ -478,8 +529,11 @@ def _markdown(rep: dict) -> str:
             ratio = (f"{r['total_s'] / fast_total:.2f} / {r['per_view_s'] / fast_view:.2f}"
                      if r["kind"] == "depthray" and fast_total else "")
             err = r["max_rel_depth_err_vs_embree"]
+            fm = r.get("floor_multiple")
+            floor = "" if fm is None else f"{fm:.1f}"
             L.append(f"| {r['mesh']} | {r['job']} | {r['threads']} | {r['runner']} | {r['build_s']:.4f} | "
                      f"{1e3 * r['per_view_s']:.2f} | {r['total_s']:.4f} | {r['mrays_s']:.1f} | {ratio} | "
+                     f"{floor} | "
                      f"{'' if r['mask_mismatch_vs_embree'] is None else r['mask_mismatch_vs_embree']} | "
                      f"{'' if err is None else f'{err:.2e}'} | "
                      f"{'' if r.get('depth_diff_vs_embree') is None else r['depth_diff_vs_embree']} | "

@@ -59,11 +59,15 @@ JOBS = [
     ("4 x 1024² persp", "fibonacci:4", 1024, "perspective"),
     ("20 x 256² ortho", "fibonacci:20", 256, "orthographic"),
     ("4 x 1024² ortho", "fibonacci:4", 1024, "orthographic"),
+    ("100 x 64² persp", "fibonacci:100", 64, "perspective"),
+    ("100 x 128² persp", "fibonacci:100", 128, "perspective"),
+    # Read by its total (build + views) as much as per view.
+    ("100 x 256² persp", "fibonacci:100", 256, "perspective"),
 ]
 
 # depthray's methods that the summary compares with the peers; `enhanced` and `enhanced-fast`
 # (the paper's method) are reported in the tables but not taken as depthray's best.
-FAST_METHODS = ("auto", "bvh", "raster")
+FAST_METHODS = ("auto", "bvh", "raster", "auto many", "raster many")
 
 
 def _job_sort_key(job: str, order: Sequence[str]) -> Tuple:
