@@ -39,3 +39,14 @@ def test_run_job_times_and_checks_every_depthray_method():
     # Header, separator and one row per runner, every row as wide as the header.
     assert len(table) == 2 + len(res)
     assert len({ln.count("|") for ln in table}) == 1
+
+
+def test_run_job_times_render_many_runners_against_a_floor():
+    mesh = depthray.load_mesh(depthray.example_mesh_path())
+    runners = [bench._ours("raster", 1), bench._ours_many("raster", 1)]
+    job = ("4 x 32² persp", "fibonacci:4", 32, "perspective")
+    res = bench.run_job("spot", mesh, None, None, job, 1, runners, 1, lambda _: None)
+    assert [r.runner for r in res] == ["raster", "raster many"]
+    for r in res:
+        assert r.mask_mismatch_vs_naive == 0
+        assert r.floor_per_view_s > 0 and r.floor_multiple == r.per_view_s / r.floor_per_view_s

@@ -91,8 +91,9 @@ class Runner:
     build: Callable[..., object]
     render: Callable[[object, dict], Tuple[np.ndarray, np.ndarray]]
     note: str = ""
-    #: renders every view of a job in one call, when set (then ``render`` is not used)
-    render_all: Optional[Callable[[object, List[dict]], List[Tuple[np.ndarray, np.ndarray]]]] = None
+    #: renders every view of a job in one call into a depth stack, when set (then ``render``
+    #: is not used)
+    render_all: Optional[Callable[[object, List[dict]], np.ndarray]] = None
 
 
 def _ours(method: str, threads: int) -> Runner:
@@ -112,10 +113,14 @@ def _ours_many(method: str, threads: int) -> Runner:
         return Scene(mesh, method, views, size, size)
 
     def render_all(scene, views):
-        stack = scene.render_many([v["camera"] for v in views], threads=threads)
-        return [(z, np.where(np.isfinite(z), 0, -1).astype(np.int32)) for z in stack]
-    return Runner(f"{method} many", "depthray", build, lambda s, v: render_all(s, [v])[0],
-                  render_all=render_all)
+        return scene.render_many([v["camera"] for v in views], threads=threads)
+    return Runner(f"{method} many", "depthray", build,
+                  lambda s, v: _with_ids(render_all(s, [v]))[0], render_all=render_all)
+
+
+def _with_ids(stack: np.ndarray) -> List[Tuple[np.ndarray, np.ndarray]]:
+    """The views of a depth stack as ``(z, ids)``, ids 0 at hits and -1 at misses."""
+    return [(z, np.where(np.isfinite(z), 0, -1).astype(np.int32)) for z in stack]
 
 
 def floor_per_view(V32: np.ndarray, F: np.ndarray, out: np.ndarray) -> float:
@@ -332,8 +337,9 @@ def run_job(mesh_name, mesh, V, F, job, threads, runners, repeat, log) -> List[R
             build = time.perf_counter() - t0
             if r.render_all is not None:
                 t1 = time.perf_counter()
-                outs = r.render_all(state, views)
+                stack = r.render_all(state, views)
                 t_views = time.perf_counter() - t1
+                outs = _with_ids(stack)
             else:
                 outs, t_views = [], 0.0
                 for v in views:

@@ -22,6 +22,11 @@
 //! win only where triangles far outnumber pixels and views are many (a 10-million-triangle
 //! mesh at 256², from a few hundred views), by extrapolation.
 //!
+//! `Scene::render_many` renders with the same choice: `raster`'s passes of several views
+//! (dense meshes at low resolution, see [`super::raster`]) make such jobs cheaper per view;
+//! on the benchmark's 100-view jobs at 64² and 128² of the Dragon, `raster` through
+//! `render_many` still takes less time than `bvh` with its build, so the model is unchanged.
+//!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
 //! `naive` (`bvh` bit for bit; `raster` except exact ties on an edge, see

@@ -40,6 +40,16 @@
 //!    centre within ~1e-5 px of its edge) the interpolated depth is written instead. Every
 //!    pixel of the image is written by its tile (misses as `inf` and -1), in parallel.
 //!
+//! Several views at once ([`crate::methods::Renderer::render_many`]): views of one size with
+//! at least [`render::SHARED_PASS_TRIANGLES_PER_PIXEL`] triangles per pixel centre render in
+//! passes of up to [`vertex::VIEWS`]: step 1 for all of them in one read of the positions,
+//! interleaved per vertex ([`vertex::transform_views`]); step 3 takes each chunk of triangles
+//! once, a box test with the views as lanes ([`boxes::view_masks`]) drops every block that a
+//! view's box pass would drop whole, before its corners are gathered, and each view sets up
+//! the blocks it keeps; steps 4–5 per view. The same operations on the same values: the
+//! images are those of one view at a time, bit for bit. Below that density most blocks hold a
+//! centre in every view and the pass costs more than it shares, so views render one by one.
+//!
 //! Why the ray test rather than interpolated depth: it makes every pixel where the two methods
 //! agree on the triangle an exact match, so the agreement tests can demand equality and every
 //! remaining difference is a coverage tie that can be explained one by one. It costs one ray
