@@ -141,11 +141,7 @@ crate::simd_dispatch! {
         let mut i = 0;
         while i < n {
             let m = L.min(n - i);
-            let mut p = [[0.0f64; 3]; L];
-            for l in 0..m {
-                let q = pos[i + l];
-                p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
-            }
+            let p = load_lanes(&pos[i..i + m]);
             let mut block = [[0u64; VIEWS]; L];
             for (j, key) in keys.iter_mut().enumerate() {
                 let (oxy, okey) = match frames[j].projection {
@@ -220,11 +216,7 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
     let mut i = 0;
     while i < n {
         let m = L.min(n - i);
-        let mut p = [[0.0f64; 3]; L];
-        for l in 0..m {
-            let q = pos[i + l];
-            p[l] = [q[0] as f64, q[1] as f64, q[2] as f64];
-        }
+        let p = load_lanes(&pos[i..i + m]);
         let (oxy, okey) = snap_lanes::<PERSPECTIVE>(frame, pose, &p);
         if m == L {
             // Constant lengths: vector stores, not `memcpy` calls.
@@ -236,6 +228,16 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
         }
         i += m;
     }
+}
+
+/// Up to [`VERTEX_LANES`] positions as f64 lanes (zeros past the end).
+#[inline(always)]
+fn load_lanes(pos: &[[f32; 3]]) -> [[f64; 3]; VERTEX_LANES] {
+    let mut p = [[0.0f64; 3]; VERTEX_LANES];
+    for (l, q) in p.iter_mut().zip(pos) {
+        *l = [q[0] as f64, q[1] as f64, q[2] as f64];
+    }
+    p
 }
 
 /// Vertices `p` (one block of [`VERTEX_LANES`]) snapped: positions ([`pack_xy`]) and keys.
