@@ -218,6 +218,7 @@ def _peers(threads: int, only: Optional[str] = None) -> Tuple[List[Runner], List
         if not wanted("trimesh"):
             raise ImportError("not asked for")
         import trimesh
+        import embreex  # noqa: F401  (the backend the note names; without it trimesh needs rtree)
 
         def b(V, F, mesh, views=1, size=256):
             tm = trimesh.Trimesh(V, F, process=False)
@@ -418,7 +419,7 @@ def _rss_mb() -> float:
 def memory_probe(runner_name: str, mesh_path: str, threads: int) -> dict:
     """In this (fresh) process: load, build, render one 1024² view; report peak memory."""
     mesh = load_mesh(mesh_path)
-    V, F = mesh.vertices, mesh.faces.astype(np.int32)
+    V, F = np.ascontiguousarray(mesh.vertices, np.float32), mesh.faces.astype(np.int32)
     # The runner's libraries are imported before the baseline: what is measured is what it
     # allocates for this mesh (its scene and one render), plus the rays it is given.
     runners = [_ours(m, threads) for m, _ in OURS if m == runner_name] + _peers(threads, runner_name)[0]
@@ -461,7 +462,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     if a.memory_probe:
         print(json.dumps(memory_probe(a.memory_probe[0], a.memory_probe[1], int(a.memory_probe[2]))))
         return 0
-    from .paper import default_meshes_dir, _cpu
+    from .paper import default_meshes_dir
+    from .paper.report import _cpu
     mdir = Path(a.meshes) if a.meshes else default_meshes_dir()
     if mdir is None:
         raise OSError("meshes folder not found (--meshes)")
@@ -476,7 +478,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     for model in a.models.split(","):
         path = mdir / MESHES[model]
         mesh = load_mesh(path)
-        V, F = mesh.vertices, mesh.faces.astype(np.int32)
+        V, F = np.ascontiguousarray(mesh.vertices, np.float32), mesh.faces.astype(np.int32)
         log(f"{model}: {mesh.num_triangles:,} triangles")
         for threads in [] if a.memory_only else threads_list:
             peers, missing = _peers(threads)
