@@ -786,13 +786,20 @@ impl Scene {
     /// one `Mesh` object (so a pickle holds each mesh once).
     #[getter]
     fn instances(&self, py: Python<'_>) -> PyResult<Vec<PlacedMesh>> {
-        placed(py, self.0.instances.items())
+        placed(py, self.0.instances().items())
     }
 
-    /// The mesh the method renders (the instances merged in world space).
+    /// The instances merged in world space: the mesh the method renders, or whose image a
+    /// scene sharing geometry renders (merged on first use).
     #[getter]
-    fn mesh(&self) -> Mesh {
-        Mesh(self.0.mesh().clone())
+    fn mesh(&self, py: Python<'_>) -> PyResult<Mesh> {
+        Ok(Mesh(py.detach(|| self.0.mesh()).map_err(err)?))
+    }
+
+    /// Whether the instances share geometry (`bvh`), rather than being merged.
+    #[getter]
+    fn shares_geometry(&self) -> bool {
+        self.0.is_shared()
     }
 
     #[getter]
@@ -867,7 +874,11 @@ impl Scene {
     ) -> PyResult<RayHits> {
         let (o, d) = ray_arrays(origins, directions)?;
         let h = py
-            .detach(|| self.0.ray_query().cast(&o, &d, t_min, t_max))
+            .detach(|| {
+                self.0
+                    .ray_query()
+                    .and_then(|q| q.cast(&o, &d, t_min, t_max))
+            })
             .map_err(err)?;
         ray_hits(py, h)
     }
@@ -884,7 +895,11 @@ impl Scene {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let (o, d) = ray_arrays(origins, directions)?;
         let r = py
-            .detach(|| self.0.ray_query().occluded(&o, &d, t_min, t_max))
+            .detach(|| {
+                self.0
+                    .ray_query()
+                    .and_then(|q| q.occluded(&o, &d, t_min, t_max))
+            })
             .map_err(err)?;
         Ok(r.into_pyarray(py))
     }
@@ -898,7 +913,11 @@ impl Scene {
     ) -> PyResult<Bound<'py, PyArray1<i32>>> {
         let (o, d) = ray_arrays(origins, directions)?;
         let r = py
-            .detach(|| self.0.ray_query().count_intersections(&o, &d))
+            .detach(|| {
+                self.0
+                    .ray_query()
+                    .and_then(|q| q.count_intersections(&o, &d))
+            })
             .map_err(err)?;
         let r: Vec<i32> = r
             .into_iter()
@@ -915,7 +934,9 @@ impl Scene {
         points: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let p = rows_any(points, "points")?;
-        let r = py.detach(|| self.0.ray_query().contains(&p)).map_err(err)?;
+        let r = py
+            .detach(|| self.0.ray_query().and_then(|q| q.contains(&p)))
+            .map_err(err)?;
         Ok(r.into_pyarray(py))
     }
 }

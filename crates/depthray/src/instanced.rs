@@ -1,28 +1,56 @@
-//! A method prepared for a scene of several meshes: the instances merged into one mesh
-//! ([`crate::instances`]), a [`Scene`] over it, and the map back to (instance, triangle within
-//! its mesh), with the per-pixel surface outputs of a view.
+//! A method prepared for a scene of several meshes, with the map back to (instance, triangle
+//! within its mesh) and the per-pixel surface outputs of a view.
+//!
+//! Which method shares geometry: `bvh` (and `auto` wherever it resolves to `bvh`) traces the
+//! instances through one BVH per distinct mesh ([`SharedBvh`]) and never merges them. The
+//! methods that project every triangle of the mesh per view (`raster`, `naive`, `enhanced`,
+//! `enhanced-fast`, `zbuffer-naive`) render the merged mesh ([`crate::instances`]), up to
+//! [`MAX_MERGED_TRIANGLES`] triangles, and refuse a larger merge with an error naming the
+//! limit; `auto` then takes `bvh` wherever it would have taken `raster` over that limit.
+//! Streaming the instances through these methods per view would keep their memory to one
+//! mesh, but their per-view structures (raster's bins, `enhanced`'s sorted boxes) are sized
+//! by the triangles in view, so the saving would hold only for scenes mostly out of view.
+//!
+//! Both render the merged mesh's image bit for bit. A shared scene makes the merged mesh only
+//! when something needs it whole: ray queries and panoramic cameras (through
+//! [`crate::query`]), surface outputs (normals, points, uv) and [`InstancedScene::mesh`].
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use crate::camera::Camera;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::image::DepthImage;
-use crate::instances::{InstanceMap, Instances};
+use crate::instances::{InstanceMap, Instances, MAX_MERGED_TRIANGLES};
 use crate::mesh::Mesh;
-use crate::methods::{auto::Plan, Method, RenderOptions};
+use crate::methods::instanced_bvh::SharedBvh;
+use crate::methods::{auto::Plan, Method, RenderOptions, Rendered, Renderer};
+use crate::query::RayQuery;
 use crate::scene::Scene;
 use crate::stats::Stats;
 use crate::surface::{surface, Surface, SurfaceRequest};
 
-/// A method prepared for the merged mesh of some instances, with what rebuilds it: the
-/// instances, the method asked for and the plan `auto` was resolved for.
+/// A method prepared for some instances, with what rebuilds it: the instances, the method
+/// asked for and the plan `auto` was resolved for.
 pub struct InstancedScene {
-    pub scene: Scene,
-    pub instances: Instances,
+    traced: Traced,
     pub map: InstanceMap,
     /// The method as asked (`auto` unresolved).
     pub requested: Method,
     pub plan: Plan,
+    /// Seconds spent preparing the method (BVH builds).
+    pub build_s: f64,
+    /// The merged mesh of a shared scene, made on first need.
+    merged: OnceLock<Arc<Mesh>>,
+    /// Ray queries of a shared scene (over the merged mesh), made on first need.
+    rays: OnceLock<RayQuery>,
+}
+
+/// How the scene is traced.
+enum Traced {
+    /// The merged mesh and a method prepared for it.
+    Merged { scene: Scene, instances: Instances },
+    /// `bvh` over shared geometry.
+    Shared(SharedBvh),
 }
 
 /// A view of an [`InstancedScene`]: the image (triangle ids local to their mesh), the instance
@@ -36,16 +64,28 @@ pub struct SceneRender {
     pub stats: Stats,
 }
 
-/// The prepared method's own interface (`mesh`, `method`, `render` of depth and merged ids).
-impl std::ops::Deref for InstancedScene {
-    type Target = Scene;
-    fn deref(&self) -> &Scene {
-        &self.scene
+/// The concrete method for `instances`: `auto` resolved for the scene's total triangles, and
+/// `bvh` instead of `raster` where the merge would exceed [`MAX_MERGED_TRIANGLES`].
+fn resolve(instances: &Instances, method: Method, plan: &Plan) -> Method {
+    let total = instances.num_triangles();
+    match method.resolve(total, plan) {
+        Method::Raster if method == Method::Auto && total > MAX_MERGED_TRIANGLES => Method::Bvh,
+        m => m,
     }
+}
+
+/// Whether `method` (resolved) traces `instances` with shared geometry.
+fn shares(instances: &Instances, method: Method) -> bool {
+    method == Method::Bvh && !instances.is_single_identity()
 }
 
 impl InstancedScene {
     pub fn new(instances: Instances, method: Method, plan: Plan) -> Result<InstancedScene> {
+        let concrete = resolve(&instances, method, &plan);
+        if shares(&instances, concrete) {
+            return InstancedScene::shared(instances, None, method, plan);
+        }
+        instances.check_mergeable(method.name())?;
         let merged = instances.merged()?;
         InstancedScene::with_merged(instances, merged, method, plan)
     }
@@ -57,14 +97,125 @@ impl InstancedScene {
         method: Method,
         plan: Plan,
     ) -> Result<InstancedScene> {
+        let concrete = resolve(&instances, method, &plan);
+        if shares(&instances, concrete) {
+            return InstancedScene::shared(instances, Some(mesh), method, plan);
+        }
+        instances.check_mergeable(method.name())?;
         let scene = Scene::with_plan(mesh, method, &plan)?;
         Ok(InstancedScene {
-            scene,
-            instances,
+            build_s: scene.build_s,
+            traced: Traced::Merged { scene, instances },
             map,
             requested: method,
             plan,
+            merged: OnceLock::new(),
+            rays: OnceLock::new(),
         })
+    }
+
+    fn shared(
+        instances: Instances,
+        merged: Option<Arc<Mesh>>,
+        method: Method,
+        plan: Plan,
+    ) -> Result<InstancedScene> {
+        let map = InstanceMap::of(&instances);
+        let bvh = SharedBvh::new(instances)?;
+        let cell = OnceLock::new();
+        if let Some(m) = merged {
+            let _ = cell.set(m);
+        }
+        Ok(InstancedScene {
+            build_s: bvh.build_s,
+            traced: Traced::Shared(bvh),
+            map,
+            requested: method,
+            plan,
+            merged: cell,
+            rays: OnceLock::new(),
+        })
+    }
+
+    pub fn instances(&self) -> &Instances {
+        match &self.traced {
+            Traced::Merged { instances, .. } => instances,
+            Traced::Shared(bvh) => bvh.instances(),
+        }
+    }
+
+    /// The concrete method in use (`auto` resolved).
+    pub fn method(&self) -> Method {
+        match &self.traced {
+            Traced::Merged { scene, .. } => scene.method(),
+            Traced::Shared(_) => Method::Bvh,
+        }
+    }
+
+    /// Whether the instances share geometry (see the module docs).
+    pub fn is_shared(&self) -> bool {
+        matches!(self.traced, Traced::Shared(_))
+    }
+
+    /// The merged mesh: the one the method renders, or for a shared scene the one its image
+    /// equals, made on first call (it costs what merging costs).
+    pub fn mesh(&self) -> Result<Arc<Mesh>> {
+        match &self.traced {
+            Traced::Merged { scene, .. } => Ok(scene.mesh().clone()),
+            Traced::Shared(bvh) => {
+                if let Some(m) = self.merged.get() {
+                    return Ok(m.clone());
+                }
+                let (m, _) = bvh.instances().merged()?;
+                Ok(self.merged.get_or_init(|| m).clone())
+            }
+        }
+    }
+
+    /// Ray queries on the scene (see [`crate::query`]); a shared scene merges its instances on
+    /// first use.
+    pub fn ray_query(&self) -> Result<&RayQuery> {
+        match &self.traced {
+            Traced::Merged { scene, .. } => Ok(scene.ray_query()),
+            Traced::Shared(_) => {
+                if let Some(q) = self.rays.get() {
+                    return Ok(q);
+                }
+                let q = RayQuery::new(self.mesh()?);
+                Ok(self.rays.get_or_init(|| q))
+            }
+        }
+    }
+
+    /// One view: depth and merged triangle ids.
+    pub fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
+        let bvh = match &self.traced {
+            Traced::Merged { scene, .. } => return scene.render(camera, opts),
+            Traced::Shared(bvh) => bvh,
+        };
+        if opts.row_stride == 0 {
+            return Err(Error::arg("row_stride must be at least 1"));
+        }
+        crate::memory::reserve(
+            &format!("a {}x{} view", camera.width, camera.height),
+            crate::memory::render_bytes(camera.width, camera.height),
+        )?;
+        if camera.model.is_panoramic() {
+            return crate::scene::render_panoramic(
+                self.requested,
+                || self.ray_query(),
+                camera,
+                opts,
+            );
+        }
+        // As `Scene::render`: the camera mapped into the merged mesh's frame once, depths back.
+        let frame = bvh.frame();
+        if frame.is_identity() {
+            return Ok(bvh.render(camera, opts));
+        }
+        let mut out = bvh.render(&camera.in_frame(frame)?, opts);
+        frame.image_to_world(&mut out.image);
+        Ok(out)
     }
 
     /// Renders one view and computes the requested surface outputs from it.
@@ -74,9 +225,13 @@ impl InstancedScene {
         opts: &RenderOptions,
         want: &SurfaceRequest,
     ) -> Result<SceneRender> {
-        let out = self.scene.render(camera, opts)?;
+        let out = self.render(camera, opts)?;
         let mut image = out.image;
-        let surface = surface(self.scene.mesh(), camera, &image, want)?;
+        let surface = if want.any() {
+            surface(&*self.mesh()?, camera, &image, want)?
+        } else {
+            Surface::default()
+        };
         let instance_id = self.map.split(&mut image.triangle_id);
         Ok(SceneRender {
             image,

@@ -1,13 +1,16 @@
-//! Scenes of several meshes: instances (a mesh and its world-from-mesh transform), merged into
-//! one mesh that every method renders, and the map from a merged triangle back to its instance
-//! and its triangle within its mesh.
+//! Scenes of several meshes: instances (a mesh and its world-from-mesh transform), the merged
+//! world-space mesh they make, and the map from a merged triangle id back to its instance and
+//! its triangle within its mesh.
 //!
-//! Merging makes every method render a scene exactly as it renders the merged mesh (the same
-//! bits: it *is* that mesh), at the memory cost of one copy of every instance's vertices and
-//! triangles (24 bytes per triangle and vertex pair, per instance) plus the method's structure
-//! over all of them: a hundred instances of one mesh cost about a hundred meshes. A single
-//! instance with the identity transform is not copied. The map costs 4 bytes per instance.
-//! Geometry shared between instances (a two-level BVH over instance boxes) is not done.
+//! The merged mesh defines what a scene looks like: its triangles in instance order, each
+//! instance's world vertices transformed in f64 and kept in f64, traced in the merged mesh's
+//! frame. Every method renders a scene bit for bit like that mesh. `bvh` never makes it: it
+//! shares each mesh's geometry between its instances and builds each triangle of the merge on
+//! the fly ([`crate::methods::instanced_bvh`]). The methods that project every triangle render
+//! the merged mesh itself, which costs one copy of every instance's vertices and triangles
+//! (about 48 bytes per triangle) plus the method's structure over all of them, so they refuse a
+//! scene whose merge exceeds [`MAX_MERGED_TRIANGLES`]. A single instance with the identity
+//! transform is not copied. The map costs 4 bytes per instance.
 
 use std::sync::Arc;
 
@@ -15,8 +18,27 @@ use crate::error::{Error, Result};
 use crate::geom::DVec3;
 use crate::mesh::Mesh;
 
-/// Most triangles a merged scene may hold: triangle ids are `i32` in images.
+/// Most triangles a scene may hold: triangle ids are `i32` in images.
 pub const MAX_SCENE_TRIANGLES: usize = i32::MAX as usize;
+
+/// Most instances a scene may hold (each costs about 300 bytes: its entry here and its part of
+/// [`crate::methods::instanced_bvh`]), so a scene of millions of instances has bounded memory.
+pub const MAX_INSTANCES: usize = 1 << 22;
+
+/// The check behind [`MAX_INSTANCES`]: an error naming the count and the limit.
+pub fn check_instance_count(n: usize) -> Result<()> {
+    if n > MAX_INSTANCES {
+        return Err(Error::arg(format!(
+            "a scene of {n} instances is more than the {MAX_INSTANCES} instances a scene may hold"
+        )));
+    }
+    Ok(())
+}
+
+/// Most triangles the merged mesh of several instances may hold (about 3 GB with a method's
+/// structure): what the methods that render the merged mesh accept. `bvh` shares geometry and
+/// has no such limit.
+pub const MAX_MERGED_TRIANGLES: usize = 1 << 25;
 
 /// A row-major affine 4x4 world-from-mesh transform: finite, last row `[0, 0, 0, 1]`, and an
 /// invertible 3x3 part (checked by [`Transform::new`]).
@@ -116,6 +138,21 @@ pub struct InstanceMap {
 }
 
 impl InstanceMap {
+    /// The map of `instances`, without merging them.
+    pub fn of(instances: &Instances) -> InstanceMap {
+        let mut next = 0u32;
+        let first = instances
+            .items()
+            .iter()
+            .map(|i| {
+                let f = next;
+                next += i.mesh.num_triangles() as u32;
+                f
+            })
+            .collect();
+        InstanceMap { first }
+    }
+
     pub fn num_instances(&self) -> usize {
         self.first.len()
     }
@@ -152,9 +189,11 @@ pub struct Instances {
 }
 
 impl Instances {
-    /// Checks the total size (at most [`MAX_SCENE_TRIANGLES`], so a scene of millions of
-    /// instances fails here, before any copy, with the count) and the transforms.
+    /// Checks the number of instances (at most
+    /// [`MAX_INSTANCES`]), the total size (at most
+    /// [`MAX_SCENE_TRIANGLES`]), both before any copy, and the transforms.
     pub fn new(items: Vec<Instance>) -> Result<Instances> {
+        check_instance_count(items.len())?;
         let total: usize = items.iter().map(|i| i.mesh.num_triangles()).sum();
         if total > MAX_SCENE_TRIANGLES {
             return Err(Error::arg(format!(
@@ -186,6 +225,26 @@ impl Instances {
 
     pub fn num_triangles(&self) -> usize {
         self.items.iter().map(|i| i.mesh.num_triangles()).sum()
+    }
+
+    /// One instance with the identity transform: the merged mesh is that mesh.
+    pub fn is_single_identity(&self) -> bool {
+        matches!(self.items.as_slice(), [only] if only.world_from_mesh.is_identity())
+    }
+
+    /// Refuses a merged mesh over [`MAX_MERGED_TRIANGLES`], naming the method that needs it.
+    pub fn check_mergeable(&self, method: &str) -> Result<()> {
+        let total = self.num_triangles();
+        if !self.is_single_identity() && total > MAX_MERGED_TRIANGLES {
+            return Err(Error::arg(format!(
+                "method {method} renders the merged mesh of a scene's instances, and this scene \
+                 of {} instances merges into {total} triangles, more than its limit of \
+                 {MAX_MERGED_TRIANGLES}; method bvh (or auto) shares geometry between \
+                 instances and takes it",
+                self.items.len()
+            )));
+        }
+        Ok(())
     }
 
     /// The merged world-space mesh (instance order, each instance's world vertices transformed in

@@ -95,41 +95,53 @@ impl Scene {
     /// (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse; `auto` uses the ray
     /// query whatever it resolved to. Depth is `distance` only.
     fn render_panoramic(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
-        let model = camera.model.name();
-        if !matches!(self.requested, Method::Naive | Method::Bvh | Method::Auto) {
-            return Err(Error::arg(format!(
-                "method {} needs a pinhole (perspective or orthographic) camera; a {model} \
-                 camera renders with naive, bvh or auto",
-                self.requested.name()
-            )));
-        }
-        if opts.depth != DepthKind::Distance {
-            return Err(Error::arg(format!(
-                "depth kind {:?} is not defined for a {model} camera; use depth \"distance\"",
-                opts.depth.name()
-            )));
-        }
-        let start = Instant::now();
-        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
-        let (origins, dirs) = camera.rays();
-        let w = camera.width as usize;
-        let stride = opts.row_stride as usize;
-        let traced: Vec<usize> = (0..dirs.len())
-            .filter(|&i| (i / w) % stride == 0 && dirs[i] != [0.0; 3])
-            .collect();
-        let o: Vec<[f64; 3]> = traced.iter().map(|&i| origins[i]).collect();
-        let d: Vec<[f64; 3]> = traced.iter().map(|&i| dirs[i]).collect();
-        let hits = self.ray_query().cast(&o, &d, 0.0, f64::INFINITY)?;
-        for (k, &i) in traced.iter().enumerate() {
-            image.depth[i] = hits.t[k];
-            image.triangle_id[i] = hits.triangle[k];
-        }
-        let stats = Stats {
-            rays: traced.len() as u64,
-            hit_pixels: image.hit_count() as u64,
-            trace_s: start.elapsed().as_secs_f64(),
-            ..Stats::default()
-        };
-        Ok(Rendered { image, stats })
+        render_panoramic(self.requested, || Ok(self.ray_query()), camera, opts)
     }
+}
+
+/// [`Scene::render_panoramic`] for any scene: `requested` is the method asked for, `query`
+/// gives the ray query of the scene's (merged) mesh, asked for only when the camera is
+/// accepted.
+pub(crate) fn render_panoramic<'a>(
+    requested: Method,
+    query: impl FnOnce() -> Result<&'a crate::query::RayQuery>,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<Rendered> {
+    let model = camera.model.name();
+    if !matches!(requested, Method::Naive | Method::Bvh | Method::Auto) {
+        return Err(Error::arg(format!(
+            "method {} needs a pinhole (perspective or orthographic) camera; a {model} \
+             camera renders with naive, bvh or auto",
+            requested.name()
+        )));
+    }
+    if opts.depth != DepthKind::Distance {
+        return Err(Error::arg(format!(
+            "depth kind {:?} is not defined for a {model} camera; use depth \"distance\"",
+            opts.depth.name()
+        )));
+    }
+    let start = Instant::now();
+    let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+    let (origins, dirs) = camera.rays();
+    let w = camera.width as usize;
+    let stride = opts.row_stride as usize;
+    let traced: Vec<usize> = (0..dirs.len())
+        .filter(|&i| (i / w) % stride == 0 && dirs[i] != [0.0; 3])
+        .collect();
+    let o: Vec<[f64; 3]> = traced.iter().map(|&i| origins[i]).collect();
+    let d: Vec<[f64; 3]> = traced.iter().map(|&i| dirs[i]).collect();
+    let hits = query()?.cast(&o, &d, 0.0, f64::INFINITY)?;
+    for (k, &i) in traced.iter().enumerate() {
+        image.depth[i] = hits.t[k];
+        image.triangle_id[i] = hits.triangle[k];
+    }
+    let stats = Stats {
+        rays: traced.len() as u64,
+        hit_pixels: image.hit_count() as u64,
+        trace_s: start.elapsed().as_secs_f64(),
+        ..Stats::default()
+    };
+    Ok(Rendered { image, stats })
 }

@@ -18,6 +18,7 @@ pub mod auto;
 pub mod bvh;
 pub mod enhanced;
 pub mod enhanced_fast;
+pub mod instanced_bvh;
 pub mod interface;
 pub mod naive;
 pub mod raster;
