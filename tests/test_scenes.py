@@ -120,6 +120,34 @@ def test_a_batch_takes_glb_files(glb, tmp_path):
     assert list(out.rglob("front_mask.png")) and list(out.rglob("cameras.json"))
 
 
+def test_batch_and_render_of_a_glb_write_one_instance_id_per_node(glb, tmp_path):
+    """The instance PNG of a scene file names its nodes (it once held instance 0 everywhere:
+    the file was loaded merged), and its depth is the merged mesh's."""
+    from batch_helpers import run_batch
+    from test_cli import read_png16
+
+    path, _ = glb
+    inst = depthray.load_scene(path)
+    cam_out = tmp_path / "b"
+    run_batch(path, "-o", cam_out, "--views", "front", "--size", "48", "--format", "npy,instance",
+              check_rc=0)
+    (png,) = cam_out.rglob("front_instance.png")
+    ids = read_png16(png).astype(np.int64)
+    assert set(np.unique(ids)) == {0, 1, 2, 3}
+    depth = np.load(png.parent / "front.npy")
+    np.testing.assert_array_equal(ids > 0, np.isfinite(depth))
+    cams = depthray.load_cameras(png.parent / "cameras.json")
+    r = depthray.Scene(inst, "auto").render(cams[0][1], full=True)
+    np.testing.assert_array_equal(ids - 1, r.instance_id)
+    np.testing.assert_array_equal(depth, r.depth)
+    out = tmp_path / "r"
+    from depthray.cli import main
+
+    assert main(["render", str(path), "-o", str(out), "--views", "front", "--size", "48",
+                 "--format", "instance"]) == 0
+    np.testing.assert_array_equal(read_png16(out / "front_instance.png"), ids)
+
+
 def test_bad_gltf_names_the_file(tmp_path):
     bad = tmp_path / "broken.glb"
     bad.write_bytes(b"glTF\x02\x00\x00\x00" + b"\x00" * 12)

@@ -19,7 +19,8 @@ from typing import Optional, Sequence
 
 from . import _core
 from ._core import __version__
-from .api import MAX_THREADS, METHODS, MESH_SUFFIXES, example_mesh_path, load_mesh, render_to_dir
+from .api import (MAX_THREADS, METHODS, MESH_SUFFIXES, example_mesh_path, load_mesh, load_scene,
+                  render_to_dir)
 from ._core import RenderParams
 
 _DEFAULTS = RenderParams()
@@ -205,9 +206,10 @@ def _cmd_render(args) -> int:
 
     params = _params(args, triangle_ids=args.triangle_ids, stack=args.stack, stats=args.stats)
     path = args.mesh or str(example_mesh_path())
-    mesh = load_mesh(path, max_triangles=args.max_triangles)
+    # The file's instances (glTF nodes, OBJ groups), so that instance ids name them.
+    instances = load_scene(path, max_triangles=args.max_triangles)
     with staged_output(args.output, overwrite=args.overwrite) as staging:
-        summary = render_to_dir(mesh, staging, params, threads=args.threads)
+        summary = render_to_dir(instances, staging, params, threads=args.threads)
     print(f"{path}: {summary['views']} view(s) {summary['width']}x{summary['height']} with "
           f"{summary['method']}{' (auto)' if params.method == 'auto' else ''} in "
           f"{summary['render_s']:.3f} s -> {args.output}")

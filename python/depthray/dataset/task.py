@@ -14,7 +14,7 @@ from datetime import datetime, timezone
 from typing import Any, Dict, Optional, Tuple
 
 from .._core import __version__
-from ..api import load_mesh, render_to_dir
+from ..api import load_scene, render_to_dir
 from .._core import RenderParams
 from .manifest import SCHEMA_VERSION
 from .placement import UnsafeOutput, final_dir, place, staging_dir
@@ -145,11 +145,13 @@ def _render_one(task: MeshTask) -> Dict[str, Any]:
                 "failed_before": task.previous.get("status") == "error"}
     t = time.perf_counter()
     try:
-        mesh, report = load_mesh(task.input, report=True, max_triangles=task.max_triangles)
+        # The file's instances (glTF nodes, OBJ groups), so that instance ids name them.
+        instances, _, report = load_scene(task.input, report=True, max_triangles=task.max_triangles)
     except (OSError, ValueError) as e:
         return _finish(rec, t0, message(task.input, e))
     rec["load_s"] = round(time.perf_counter() - t, 6)
-    rec["triangles"], rec["vertices"] = mesh.num_triangles, mesh.num_vertices
+    rec["triangles"] = sum(m.num_triangles for m, _ in instances)
+    rec["vertices"] = sum(m.num_vertices for m, _ in instances)
     rec["loader"] = {k: report[k] for k in
                      ("format", "gzipped", "polygons_triangulated", "faces_dropped")}
     try:
@@ -159,7 +161,7 @@ def _render_one(task: MeshTask) -> Dict[str, Any]:
     staging = staging_dir(task.out_root, task.output)
     try:
         os.makedirs(staging)
-        s = render_to_dir(mesh, staging, RenderParams(**task.params),
+        s = render_to_dir(instances, staging, RenderParams(**task.params),
                           threads=_task_threads(task))
         outputs = sorted(os.listdir(staging))
         place(staging, final_dir(task.out_root, task.output, create=True))
