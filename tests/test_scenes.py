@@ -191,3 +191,31 @@ def test_open3d_meshes_convert(spot):
         m = depthray.as_mesh(cls(spot.vertices.astype(np.float64), spot.faces.astype(np.int64)))
         np.testing.assert_array_equal(m.vertices, spot.vertices)
         np.testing.assert_array_equal(m.faces, spot.faces)
+
+
+def test_bvh_shares_geometry_and_renders_every_output_like_the_merged_mesh(spot):
+    """``bvh`` traces instances through one BVH per mesh: the depth, ids, surface outputs and
+    ray queries of a scene of rotated, scaled and overlapping copies are the merged mesh's."""
+    items = [(spot, moved(0.1 * k, 0.05 * k, -0.2 * k, 1.0 + 0.1 * k, 0.4 * k)) for k in range(6)]
+    items.append(items[0])  # an exact overlap: every hit of it ties and instance 0 wins
+    scene = depthray.Scene(items, "bvh")
+    assert scene.shares_geometry and scene.method == "bvh"
+    assert not depthray.Scene(items, "raster").shares_geometry
+    assert not depthray.Scene(spot, "bvh").shares_geometry  # one mesh: nothing to share
+    merged = depthray.as_mesh(depthray.Scene(items, "naive"))
+    oracle = depthray.Scene(merged, "naive")
+    n = spot.num_triangles
+    for _, cam in depthray.view_cameras(merged, "fibonacci:3", size=40):
+        r = scene.render(cam, outputs=["normal", "points", "uv"], depth="distance")
+        e = oracle.render(cam, outputs=["normal", "points", "uv"], depth="distance")
+        np.testing.assert_array_equal(r.depth, e.depth)
+        hit = r.instance_id >= 0
+        assert hit.sum() > 100 and 6 not in set(np.unique(r.instance_id))
+        np.testing.assert_array_equal(r.instance_id[hit] * n + r.triangle_id[hit],
+                                      e.triangle_id[hit])
+        for name in ("normal", "points", "uv"):
+            np.testing.assert_array_equal(getattr(r, name), getattr(e, name))
+        o, d = cam.rays()
+        got = scene.cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
+        np.testing.assert_array_equal(got.triangle_id, e.triangle_id.ravel())
+    np.testing.assert_array_equal(scene.mesh.vertices, merged.vertices)

@@ -150,8 +150,9 @@ Instance = Tuple[Mesh, Matrix4]
 
 class Scene:
     """The core of ``depthray.Scene`` (a Python subclass, which is what users make): a Mesh,
-    or a list of ``(Mesh, 4x4 world-from-mesh)`` instances merged into one world-space mesh,
-    prepared once for one method.
+    or a list of ``(Mesh, 4x4 world-from-mesh)`` instances, prepared once for one method
+    (``bvh`` shares each mesh's geometry between its instances, the other methods render the
+    instances merged into one world-space mesh).
 
     Preparing is the BVH build for ``bvh``, the cluster order for ``raster``, nothing for
     ``naive``. ``auto`` picks ``bvh`` or ``raster`` for a job of ``views`` views of
@@ -177,7 +178,11 @@ class Scene:
         """The instances; instances of one mesh share one ``Mesh`` object."""
     @property
     def mesh(self) -> Mesh:
-        """The merged world-space mesh the method renders."""
+        """The merged world-space mesh: the one the method renders, or whose image a scene that
+        shares geometry renders (then merged on first use)."""
+    @property
+    def shares_geometry(self) -> bool:
+        """Whether the instances share geometry (``bvh``) rather than being merged."""
     @property
     def build_s(self) -> float:
         """Seconds spent preparing the method for the mesh."""

@@ -229,10 +229,15 @@ class Scene(_core.Scene):
     meshes or ``(mesh, 4x4 world-from-mesh)`` pairs. ``auto`` is resolved for ``views`` views
     of ``width`` x ``height``.
 
-    A scene is rendered as the one world-space mesh its instances make (every method renders
-    it bit for bit like that merged mesh): this costs a copy of every instance's triangles, so
-    a hundred instances of a mesh take about a hundred times its memory. ``triangle_id`` is the
-    triangle within its instance's mesh and ``instance_id`` the instance's index.
+    Every method renders a scene bit for bit like the one world-space mesh its instances make
+    (the merged mesh). ``bvh`` shares geometry: one BVH per distinct mesh under one over the
+    instances, so a hundred instances of a mesh cost little more than one
+    (``shares_geometry`` is true). The other methods render the merged mesh itself, a copy of
+    every instance's triangles, and refuse one of more than 2**25 triangles; ``auto`` takes
+    ``bvh`` there. ``triangle_id`` is the triangle within its instance's mesh and
+    ``instance_id`` the instance's index. On a shared scene, ``mesh``, ray queries
+    (``cast_rays``...), panoramic cameras and surface outputs (``normal``, ``points``, ``uv``)
+    make the merged mesh on first use.
 
     A scene pickles as its meshes (each once), its transforms, method and plan, and is
     prepared again where it is unpickled: rebuilding a BVH takes a fraction of a second per
