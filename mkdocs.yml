@@ -26,6 +26,7 @@ nav:
   - Conventions: conventions.md
   - One mesh: one-mesh.md
   - Many views: many-views.md
+  - Scenes of several meshes: scenes.md
   - A dataset: datasets.md
   - Shape retrieval: retrieval.md
   - The paper's tables: paper.md

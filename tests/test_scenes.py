@@ -219,3 +219,20 @@ def test_bvh_shares_geometry_and_renders_every_output_like_the_merged_mesh(spot)
         got = scene.cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
         np.testing.assert_array_equal(got.triangle_id, e.triangle_id.ravel())
     np.testing.assert_array_equal(scene.mesh.vertices, merged.vertices)
+
+
+def test_the_benchmark_section_on_instances_shows_every_case():
+    from depthray.bench_report import instances_section
+
+    case = {"case": "one", "instances": 1, "triangles": 10, "shares_geometry": False,
+            "build_s": 0.5, "render_s": 0.1, "peak_mb": 100.0, "increment_mb": 40.0}
+    doc = {"command": "python benches/instances.py", "date": "d", "mesh": "m.ply", "size": 64,
+           "machine": {"load": 1.0, "cores": 2},
+           "cases": [case, dict(case, case="shared", instances=100, triangles=1000,
+                                shares_geometry=True, peak_mb=120.0)],
+           "speed": {"instances": 10, "size": 64, "rounds": 3, "shared_ms": 30.0,
+                     "merged_ms": 10.0, "ratio": 3.0, "build_shared_s": 0.5,
+                     "build_merged_s": 5.0}}
+    text = "\n".join(instances_section(doc))
+    assert "| 100 instances | 1,000 | shared | 120 | 40 | 1.20 |" in text
+    assert "× 3.00" in text and text.startswith("## Scenes of instances")

@@ -292,6 +292,33 @@ def _retrieval_section(doc: dict) -> List[str]:
     return L + [""]
 
 
+def instances_section(doc: dict) -> List[str]:
+    """The section on scenes whose instances share geometry, from ``benches/instances.py``'s
+    results (``benches/instances.json``): peak memory of one mesh against many instances of
+    it, and the per-view time of the shared scene against the merged mesh."""
+    cases, sp = doc["cases"], doc["speed"]
+    one = next(c for c in cases if c["case"] == "one")
+    L = ["## Scenes of instances", "",
+         f"`{doc['command']}`, run {doc['date']} (load {doc['machine']['load']:.1f} on "
+         f"{doc['machine']['cores']} cores): instances of {doc['mesh']} on a grid, rotated and "
+         f"scaled, `bvh`, one {doc['size']}² view. A fresh process per row; peak is the "
+         "process's peak resident set (VmHWM), *added* what it grew past the loaded mesh.", "",
+         "| scene | triangles | geometry | peak MB | added MB | × one mesh | build s | view s |",
+         "|---|---:|---|---:|---:|---:|---:|---:|"]
+    for c in cases:
+        name = "the mesh" if c["case"] == "one" else f"{c['instances']} instances"
+        kind = "shared" if c["shares_geometry"] else ("merged" if c["case"] == "merged" else "one")
+        L.append(f"| {name} | {c['triangles']:,} | {kind} | {c['peak_mb']:.0f} | "
+                 f"{c['increment_mb']:.0f} | {c['peak_mb'] / one['peak_mb']:.2f} | "
+                 f"{c['build_s']:.2f} | {c['render_s']:.2f} |")
+    L += ["", f"Per view, {sp['instances']} instances at {sp['size']}², median of {sp['rounds']} "
+          f"alternating rounds in one process: shared {sp['shared_ms']:.0f} ms, merged "
+          f"{sp['merged_ms']:.0f} ms (× {sp['ratio']:.2f}); builds {sp['build_shared_s']:.2f} s "
+          f"and {sp['build_merged_s']:.2f} s. Every image of the shared scene equals the merged "
+          "mesh's bit for bit.", ""]
+    return L
+
+
 def page(report: dict, plot_rel: Optional[str], json_rel: str,
          retrieval: Optional[dict] = None) -> str:
     """The Markdown of the benchmark page for ``report``."""
