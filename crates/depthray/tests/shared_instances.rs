@@ -226,6 +226,29 @@ fn a_real_mesh_placed_five_times_renders_like_the_merged_mesh() {
     assert!(assert_like_merged(&instances, Method::Bvh, 96) > 10_000);
 }
 
+/// Every shared mesh, three rotated and scaled instances (two overlapping), small views.
+#[test]
+fn every_shared_mesh_placed_thrice_renders_like_the_merged_mesh() {
+    for path in depthray::test_util::shared_mesh_files() {
+        let mesh = Arc::new(depthray::io::load(&path).unwrap().mesh);
+        let Some((lo, hi)) = mesh.world_bounds() else {
+            continue;
+        };
+        let side = (hi - lo).x.max((hi - lo).y).max((hi - lo).z);
+        let items = vec![
+            inst(&mesh, Transform::IDENTITY),
+            inst(&mesh, placed(1, 41.0, 0.8, [0.3 * side, 0.1 * side, 0.0])),
+            inst(
+                &mesh,
+                placed(0, -17.0, 1.1, [-0.2 * side, 0.0, 0.25 * side]),
+            ),
+        ];
+        let instances = Instances::new(items).unwrap();
+        let hits = assert_like_merged(&instances, Method::Bvh, 40);
+        assert!(hits > 500, "{}: {hits}", path.display());
+    }
+}
+
 /// Two million instances of a tetrahedron: built and rendered with bounded memory, the view
 /// of a corner equal to the merged mesh of the instances it sees; past the limit, an error
 /// naming it.

@@ -22,29 +22,34 @@
 //! corners. Boxes are padded per ray and per instance, and a box is skipped only when its
 //! entry exceeds the best `t` times [`T_SLACK`].
 //!
-//! Why the padding is enough (`|.|` the max norm; `S` the largest scene-frame coordinate of any
-//! corner, `R` the mesh's, `|o|` the ray origin's; ε = 2^-24):
-//! 1. When the watertight test reports a hit at `t`, the exact ray passes within
-//!    `η ≤ 2^-19 (|o| + S)` of the exact triangle of the f32 corners: every operation before
-//!    the edge functions (`p - o`, the shear `s·p_z`, their difference) rounds values of
-//!    magnitude at most `2(|o| + S)`, three roundings of `ε · 2(|o| + S)` each; the edge
-//!    functions' own products move the point by at most `4ε` of the sheared corners' magnitude
-//!    (which is below `2(|o| + S)` too); the shear has slopes at most 1, so lifting the 2D
-//!    error back along the ray at most doubles it. And `|t - τ| |d| ≤ η` for the exact entry `τ`.
-//! 2. Top level: the instance's box holds the f32 corners (above), so padding it by
-//!    `η_s = PAD (|o| + S)` with [`PAD`] `= 2^-14 ≥ 32 η / (|o| + S)` holds every point within
-//!    `η` of a triangle, the slab test's own rounding (relative `3ε` of the box distances) with
-//!    room to spare.
+//! Why the padding is enough (`|.|` the max norm; ε = 2^-24 the f32 unit roundoff; `S` the
+//! largest scene-frame coordinate of any corner, `R` the mesh's, `|o|` the ray origin's,
+//! `D = |o| + S`):
+//! 1. When the watertight test reports a hit, the exact ray passes within
+//!    `η ≤ ε (6 D + 2 ρ h)` of the exact triangle of its f32 corners, `h` the triangle's
+//!    diameter and `ρ` its aspect ratio (diameter over shortest edge). The operations before
+//!    the edge functions (`p - o`, the rounded shear slope, `s p_z`, the difference) round
+//!    values of magnitude at most `2D`: at most `6 ε D` in all, after lifting the 2D error
+//!    back along the ray (slopes at most 1). An edge function `b x c` is rounded by at most
+//!    `2 ε |b| |c|`, which moves its edge by `2 ε |b| |c| / |b - c| ≤ 2 ε ρ h` near the
+//!    triangle. The merged mesh's own BVH and `naive` agree under the same bound: the merged
+//!    BVH's boxes are not padded at all.
+//! 2. Top level: the instance's box holds the f32 corners (above); it is padded by
+//!    `η_s = PAD · D` with [`PAD`] `= 2^-16 = 256 ε`, which is at least `4 η` for every
+//!    triangle with `ρ h ≤ 29 D` (any triangle seen from farther than `1/29` of its diameter
+//!    times its aspect ratio), with the slab test's own relative rounding (`3 ε`) to spare.
 //! 3. Lower level: the exact map `A` sends the triangle of the f32 scene corners to within
-//!    `‖A‖ ε S` (those corners' rounding) plus `ε R` (the mesh's own f32 corners' rounding) of
+//!    `‖A‖ ε S` (their rounding) plus `ε R` (the rounding of the mesh's own f32 corners) of
 //!    the triangle of the mesh's f32 corners, which the leaf box holds. The ray rounded to f32
 //!    in the mesh frame is off the exact mapped ray by `ε (|o'| + τ |d'|) ≤ ε (2 |o'| + R)`
-//!    near the box. So a padding of `‖A‖ η_s + PAD (R + |o'|)` (`‖A‖` the max-row-sum norm)
-//!    covers `‖A‖ (η + ε S) + ε (2R + 2|o'|)` with a factor of at least 16.
-//! 4. The padding, larger than the errors by `‖A‖ η_s / 2` at least, makes the padded box's
-//!    entry at least `η_s / (2|d|)` before `τ`, which exceeds `|t - τ|`: so a box holding a hit
-//!    at `t` is entered at or before `t` (up to the slab's relative rounding, which
-//!    [`T_SLACK`] covers), and the `t` cull skips no box holding a hit at or before the best.
+//!    near the box. A padding of `‖A‖ η_s + PAD (R + |o'|)` (`‖A‖` the max-row-sum norm)
+//!    covers `‖A‖ (η + ε S) + ε (2 R + 2 |o'|)` at least twice over.
+//! 4. The ray parameter of the reported hit, `t`, is within `η / |d|` of the entry `τ` of the
+//!    exact ray into the `η`-neighbourhood of the triangle (the test's `t` is a weighted mean
+//!    of the corners' depths, rounded like them). A padding of at least twice what point 3
+//!    needs is entered at least `η / |d|` before `τ`, so at or before `t`, up to the slab's
+//!    relative rounding, which [`T_SLACK`] covers: the `t` cull skips no box holding a hit
+//!    at or before the best.
 //!
 //! Costs against the merged mesh's packet traversal: rays go one at a time through both
 //! levels, and every candidate triangle costs three f64 transforms, so a view is slower (the
@@ -59,7 +64,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bvh::{leaf_of, Bvh, WIDTH};
+use super::bvh::{leaf_of, Bvh, WideNode, WIDTH};
 use super::interface::{trace_rows, Counters, RenderOptions, Rendered, Renderer};
 use crate::camera::{Camera, Ray};
 use crate::error::Result;
@@ -70,7 +75,7 @@ use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
 
 /// Relative padding of boxes (see the module docs, point 2).
-pub const PAD: f64 = 1.0 / 16384.0;
+pub const PAD: f64 = 1.0 / 65536.0;
 /// A box is skipped when its entry exceeds the best `t` times this.
 pub const T_SLACK: f32 = 1.0 + 1.0 / 4096.0;
 /// Bytes one instance costs here, beyond its entry in [`Instances`]: its scene-to-mesh map,
@@ -286,12 +291,7 @@ impl SharedBvh {
 
     /// The nearest hit of a scene-frame ray (merged triangle id), counting in `c` with `STATS`.
     #[inline(always)]
-    fn nearest<const STATS: bool>(
-        &self,
-        ray: &Ray,
-        stacks: &mut (Vec<(u32, f32)>, Vec<(u32, f32)>),
-        c: &mut Counters,
-    ) -> Hit {
+    fn nearest<const STATS: bool>(&self, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
         let mut best = Hit::NONE;
         if STATS {
             c.rays += 1;
@@ -400,29 +400,23 @@ impl SharedBvh {
                 continue;
             }
             let node = &bvh.nodes[code as usize];
-            let limit = best.t * T_SLACK;
+            if STATS {
+                c.bbox_tests += node.child.iter().filter(|&&k| k != 0).count() as u64;
+            }
+            let (mut mask, tn) = children(node, pad, &o, &inv, best.t * T_SLACK);
             let mut order = [(0.0f32, 0u32); WIDTH];
             let mut len = 0;
-            for lane in 0..WIDTH {
-                let child = node.child[lane];
-                if child == 0 {
-                    continue;
-                }
-                if STATS {
-                    c.bbox_tests += 1;
-                }
-                let lo = [node.lo[0][lane], node.lo[1][lane], node.lo[2][lane]];
-                let hi = [node.hi[0][lane], node.hi[1][lane], node.hi[2][lane]];
-                let Some(t) = enters(&lo, &hi, pad, &o, &inv, limit) else {
-                    continue;
-                };
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let t = tn[lane];
                 // Insertion sort, descending by entry: the nearest is pushed last.
                 let mut j = len;
                 while j > 0 && order[j - 1].0 < t {
                     order[j] = order[j - 1];
                     j -= 1;
                 }
-                order[j] = (t, child);
+                order[j] = (t, node.child[lane]);
                 len += 1;
             }
             stack.extend(order[..len].iter().map(|&(t, child)| (child, t)));
@@ -434,7 +428,7 @@ impl SharedBvh {
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
         let mut c = Counters::default();
         rays.iter()
-            .map(|r| self.nearest::<false>(r, &mut stacks, &mut c))
+            .map(|r| nearest_plain(self, r, &mut stacks, &mut c))
             .collect()
     }
 }
@@ -445,11 +439,11 @@ impl Renderer for SharedBvh {
         let start = Instant::now();
         let (image, counters) = if opts.stats {
             trace_rows(camera, opts, |u, v, c| {
-                STACKS.with_borrow_mut(|s| self.nearest::<true>(&camera.ray(u, v), s, c))
+                STACKS.with_borrow_mut(|s| nearest_stats(self, &camera.ray(u, v), s, c))
             })
         } else {
             trace_rows(camera, opts, |u, v, c| {
-                STACKS.with_borrow_mut(|s| self.nearest::<false>(&camera.ray(u, v), s, c))
+                STACKS.with_borrow_mut(|s| nearest_plain(self, &camera.ray(u, v), s, c))
             })
         };
         let mut stats = counters.into_stats(&image);
@@ -458,10 +452,54 @@ impl Renderer for SharedBvh {
     }
 }
 
+/// Traversal stacks: top level, mesh level.
+type Stacks = (Vec<(u32, f32)>, Vec<(u32, f32)>);
+
+crate::simd_dispatch! {
+    fn nearest_plain(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
+        bvh.nearest::<false>(ray, stacks, c)
+    }
+}
+
+crate::simd_dispatch! {
+    fn nearest_stats(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
+        bvh.nearest::<true>(ray, stacks, c)
+    }
+}
+
 thread_local! {
     /// Each worker thread's traversal stacks (top level, mesh level).
-    static STACKS: std::cell::RefCell<(Vec<(u32, f32)>, Vec<(u32, f32)>)> =
+    static STACKS: std::cell::RefCell<Stacks> =
         std::cell::RefCell::new((Vec::with_capacity(64), Vec::with_capacity(64)));
+}
+
+/// [`enters`] for every child of a wide node at once (lanes, for the compiler to vectorise):
+/// the mask of the children entered and their entry distances.
+#[inline(always)]
+fn children(
+    n: &WideNode,
+    pad: f32,
+    o: &[f32; 3],
+    inv: &[f32; 3],
+    limit: f32,
+) -> (u32, [f32; WIDTH]) {
+    let mut tn = [0.0f32; WIDTH];
+    let mut tf = [f32::INFINITY; WIDTH];
+    for a in 0..3 {
+        for c in 0..WIDTH {
+            let t0 = (n.lo[a][c] - pad - o[a]) * inv[a];
+            let t1 = (n.hi[a][c] + pad - o[a]) * inv[a];
+            let (near, far) = if t0 < t1 { (t0, t1) } else { (t1, t0) };
+            tn[c] = if near > tn[c] { near } else { tn[c] };
+            tf[c] = if far < tf[c] { far } else { tf[c] };
+        }
+    }
+    let mut mask = 0u32;
+    for c in 0..WIDTH {
+        let hit = (n.child[c] != 0) & (tn[c] <= tf[c] * T_SLACK) & (tn[c] <= limit);
+        mask |= (hit as u32) << c;
+    }
+    (mask, tn)
 }
 
 /// The slab test of a box padded by `pad` on every side: the entry distance when the ray
