@@ -18,12 +18,12 @@
 use std::sync::{Arc, OnceLock};
 
 use crate::camera::Camera;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::image::DepthImage;
 use crate::instances::{InstanceMap, Instances, MAX_MERGED_TRIANGLES};
 use crate::mesh::Mesh;
 use crate::methods::instanced_bvh::SharedBvh;
-use crate::methods::{auto::Plan, Method, RenderOptions, Rendered, Renderer};
+use crate::methods::{auto::Plan, Method, RenderOptions, Rendered};
 use crate::query::RayQuery;
 use crate::scene::Scene;
 use crate::stats::Stats;
@@ -193,29 +193,9 @@ impl InstancedScene {
             Traced::Merged { scene, .. } => return scene.render(camera, opts),
             Traced::Shared(bvh) => bvh,
         };
-        if opts.row_stride == 0 {
-            return Err(Error::arg("row_stride must be at least 1"));
-        }
-        crate::memory::reserve(
-            &format!("a {}x{} view", camera.width, camera.height),
-            crate::memory::render_bytes(camera.width, camera.height),
-        )?;
-        if camera.model.is_panoramic() {
-            return crate::scene::render_panoramic(
-                self.requested,
-                || self.ray_query(),
-                camera,
-                opts,
-            );
-        }
-        // As `Scene::render`: the camera mapped into the merged mesh's frame once, depths back.
-        let frame = bvh.frame();
-        if frame.is_identity() {
-            return Ok(bvh.render(camera, opts));
-        }
-        let mut out = bvh.render(&camera.in_frame(frame)?, opts);
-        frame.image_to_world(&mut out.image);
-        Ok(out)
+        // As `Scene::render`, in the merged mesh's frame.
+        let query = || self.ray_query();
+        crate::scene::render_view(bvh, bvh.frame(), self.requested, query, camera, opts)
     }
 
     /// Renders one view and computes the requested surface outputs from it.

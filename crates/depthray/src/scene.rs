@@ -69,40 +69,49 @@ impl Scene {
     }
 
     pub fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
-        if opts.row_stride == 0 {
-            return Err(Error::arg("row_stride must be at least 1"));
-        }
-        crate::memory::reserve(
-            &format!("a {}x{} view", camera.width, camera.height),
-            crate::memory::render_bytes(camera.width, camera.height),
-        )?;
-        if camera.model.is_panoramic() {
-            return self.render_panoramic(camera, opts);
-        }
-        // Every render goes through the mesh's frame (see [`crate::frame`]): the camera
-        // mapped into it once, the depths mapped back; no method sees world coordinates.
+        let query = || Ok(self.ray_query());
         let frame = self.mesh.frame();
-        if frame.is_identity() {
-            return Ok(self.renderer.render(camera, opts));
-        }
-        let mut out = self.renderer.render(&camera.in_frame(frame)?, opts);
-        frame.image_to_world(&mut out.image);
-        Ok(out)
-    }
-
-    /// A panoramic camera ([`crate::camera::Model`]): its rays through the ray query (the BVH,
-    /// one ray at a time, `naive`'s hits bit for bit). Methods that need a pinhole projection
-    /// (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse; `auto` uses the ray
-    /// query whatever it resolved to. Depth is `distance` only.
-    fn render_panoramic(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
-        render_panoramic(self.requested, || Ok(self.ray_query()), camera, opts)
+        render_view(&*self.renderer, frame, self.requested, query, camera, opts)
     }
 }
 
-/// [`Scene::render_panoramic`] for any scene: `requested` is the method asked for, `query`
-/// gives the ray query of the scene's (merged) mesh, asked for only when the camera is
-/// accepted.
-pub(crate) fn render_panoramic<'a>(
+/// One view of a prepared renderer that traces `frame`'s coordinates, for any scene: the
+/// checks, then a panoramic camera through [`render_panoramic`], else the camera mapped into
+/// the frame once and the depths mapped back (see [`crate::frame`]): no method sees world
+/// coordinates.
+pub(crate) fn render_view<'a>(
+    renderer: &dyn Renderer,
+    frame: &crate::frame::Frame,
+    requested: Method,
+    query: impl FnOnce() -> Result<&'a crate::query::RayQuery>,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<Rendered> {
+    if opts.row_stride == 0 {
+        return Err(Error::arg("row_stride must be at least 1"));
+    }
+    crate::memory::reserve(
+        &format!("a {}x{} view", camera.width, camera.height),
+        crate::memory::render_bytes(camera.width, camera.height),
+    )?;
+    if camera.model.is_panoramic() {
+        return render_panoramic(requested, query, camera, opts);
+    }
+    if frame.is_identity() {
+        return Ok(renderer.render(camera, opts));
+    }
+    let mut out = renderer.render(&camera.in_frame(frame)?, opts);
+    frame.image_to_world(&mut out.image);
+    Ok(out)
+}
+
+/// A panoramic camera ([`crate::camera::Model`]): its rays through the ray query (the BVH,
+/// one ray at a time, `naive`'s hits bit for bit). Methods that need a pinhole projection
+/// (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse; `auto` uses the ray
+/// query whatever it resolved to. Depth is `distance` only. `requested` is the method asked
+/// for; `query` gives the ray query of the scene's (merged) mesh, asked for only when the
+/// camera is accepted.
+fn render_panoramic<'a>(
     requested: Method,
     query: impl FnOnce() -> Result<&'a crate::query::RayQuery>,
     camera: &Camera,

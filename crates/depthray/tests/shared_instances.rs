@@ -350,3 +350,45 @@ fn projecting_methods_refuse_a_merge_over_the_limit() {
     let auto = InstancedScene::new(instances, Method::Auto, Plan::default()).unwrap();
     assert!(auto.is_shared());
 }
+
+/// A panoramic camera renders a shared scene through the merged mesh's ray query: the merged
+/// scene's image; a pinhole-only method refuses it by name.
+#[test]
+fn panoramic_cameras_render_shared_scenes_like_the_merged_mesh() {
+    let sphere = Arc::new(perturbed_icosphere(2, 0.5, 0.1));
+    let items = (0..4)
+        .map(|k| {
+            inst(
+                &sphere,
+                placed(
+                    k % 3,
+                    30.0 * k as f64,
+                    0.8,
+                    [2.0 * k as f64 - 3.0, 0.0, 2.0],
+                ),
+            )
+        })
+        .collect();
+    let instances = Instances::new(items).unwrap();
+    let (merged, _) = instances.merged().unwrap();
+    let pose = depthray::test_util::look([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+    let cam = Camera::equirectangular(96, 24, [-120.0, 120.0], [-30.0, 30.0], pose).unwrap();
+    let opts = RenderOptions {
+        depth: DepthKind::Distance,
+        ..Default::default()
+    };
+    let shared = InstancedScene::new(instances.clone(), Method::Bvh, Plan::default()).unwrap();
+    assert!(shared.is_shared());
+    let got = shared.render(&cam, &opts).unwrap().image;
+    let want = Scene::new(merged.clone(), Method::Bvh)
+        .unwrap()
+        .render(&cam, &opts)
+        .unwrap()
+        .image;
+    assert!(got.hit_count() > 50);
+    assert_eq!(got.depth, want.depth);
+    assert_eq!(got.triangle_id, want.triangle_id);
+    let raster = InstancedScene::new(instances, Method::Raster, Plan::default()).unwrap();
+    let e = raster.render(&cam, &opts).unwrap_err().to_string();
+    assert!(e.contains("raster") && e.contains("pinhole"), "{e}");
+}
