@@ -236,8 +236,7 @@ class Scene(_core.Scene):
     every instance's triangles, and refuse one of more than 2**25 triangles; ``auto`` takes
     ``bvh`` there. ``triangle_id`` is the triangle within its instance's mesh and
     ``instance_id`` the instance's index. On a shared scene, ``mesh``, ray queries
-    (``cast_rays``...), panoramic cameras and surface outputs (``normal``, ``points``, ``uv``)
-    make the merged mesh on first use.
+    (``cast_rays``...) and panoramic cameras make the merged mesh on first use.
 
     A scene pickles as its meshes (each once), its transforms, method and plan, and is
     prepared again where it is unpickled: rebuilding a BVH takes a fraction of a second per

@@ -13,7 +13,8 @@
 //!
 //! Both render the merged mesh's image bit for bit. A shared scene makes the merged mesh only
 //! when something needs it whole: ray queries and panoramic cameras (through
-//! [`crate::query`]), surface outputs (normals, points, uv) and [`InstancedScene::mesh`].
+//! [`crate::query`]) and [`InstancedScene::mesh`]; surface outputs (normals, points, uv) are
+//! computed from the triangles made as in the merge ([`SharedBvh::triangle`]).
 
 use std::sync::{Arc, OnceLock};
 
@@ -27,7 +28,7 @@ use crate::methods::{auto::Plan, Method, RenderOptions, Rendered};
 use crate::query::RayQuery;
 use crate::scene::Scene;
 use crate::stats::Stats;
-use crate::surface::{surface, Surface, SurfaceRequest};
+use crate::surface::{surface, surface_of, Surface, SurfaceRequest};
 
 /// A method prepared for some instances, with what rebuilds it: the instances, the method
 /// asked for and the plan `auto` was resolved for.
@@ -207,10 +208,13 @@ impl InstancedScene {
     ) -> Result<SceneRender> {
         let out = self.render(camera, opts)?;
         let mut image = out.image;
-        let surface = if want.any() {
-            surface(&*self.mesh()?, camera, &image, want)?
-        } else {
-            Surface::default()
+        let surface = match &self.traced {
+            Traced::Merged { scene, .. } => surface(scene.mesh(), camera, &image, want)?,
+            Traced::Shared(bvh) => {
+                let corners = |id: usize| bvh.triangle(id as u32);
+                let n = self.instances().num_triangles();
+                surface_of(n, bvh.frame(), corners, camera, &image, want)?
+            }
         };
         let instance_id = self.map.split(&mut image.triangle_id);
         Ok(SceneRender {

@@ -130,6 +130,28 @@ pub fn surface(
     image: &DepthImage,
     want: &SurfaceRequest,
 ) -> Result<Surface> {
+    let corners = |id: usize| (mesh.corners(id), mesh.world_corners(id));
+    surface_of(
+        mesh.num_triangles(),
+        mesh.frame(),
+        corners,
+        camera,
+        image,
+        want,
+    )
+}
+
+/// [`surface`] of any `triangles` triangles traced in `frame`: `corners(id)` gives triangle
+/// `id`'s traced corners (in `frame`) and its world corners (f64), as [`Mesh::corners`] and
+/// [`Mesh::world_corners`] do.
+pub fn surface_of(
+    triangles: usize,
+    frame: &crate::frame::Frame,
+    corners: impl Fn(usize) -> ([crate::geom::Vec3; 3], [DVec3; 3]) + Sync,
+    camera: &Camera,
+    image: &DepthImage,
+    want: &SurfaceRequest,
+) -> Result<Surface> {
     let n = camera.num_pixels();
     if (image.width, image.height) != (camera.width, camera.height) || image.triangle_id.len() != n
     {
@@ -141,7 +163,7 @@ pub fn surface(
     if !want.any() {
         return Ok(Surface::default());
     }
-    let m = mesh.num_triangles();
+    let m = triangles;
     if let Some(&bad) = image
         .triangle_id
         .iter()
@@ -154,7 +176,7 @@ pub fn surface(
     let pose = camera.pose;
     // The methods traced the mesh's positions in its local frame with the camera mapped there;
     // the same rays find the same hits, mapped back to world units.
-    let frame = *mesh.frame();
+    let frame = *frame;
     let local = camera.in_frame(&frame)?;
     let w = camera.width as usize;
     let pixels: Vec<PixelSurface> = image
@@ -167,8 +189,7 @@ pub fn surface(
             }
             let (u, v) = ((i % w) as u32, (i / w) as u32);
             let ray = local.ray(u, v);
-            let [p0, p1, p2] = mesh.corners(id as usize);
-            let [w0, w1, w2] = mesh.world_corners(id as usize);
+            let ([p0, p1, p2], [w0, w1, w2]) = corners(id as usize);
             let n = (w1 - w0).cross(w2 - w0).normalized();
             let n = match want.normal_frame {
                 NormalFrame::World => n,

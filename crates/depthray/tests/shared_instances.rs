@@ -88,10 +88,16 @@ fn assert_like_merged(instances: &Instances, oracle: Method, size: u32) -> usize
                 );
             }
             hits += got.hit_count();
-            // The split of merged ids is the merged map's.
-            let full = shared
-                .render_full(&cam, &opts, &Default::default())
-                .unwrap();
+            // The split of merged ids is the merged map's; surface outputs are the merged mesh's.
+            let all = depthray::surface::SurfaceRequest {
+                normal: true,
+                points: true,
+                uv: true,
+                ..Default::default()
+            };
+            let full = shared.render_full(&cam, &opts, &all).unwrap();
+            let expect = depthray::surface::surface(&merged, &cam, &want, &all).unwrap();
+            assert_eq!(format!("{:?}", full.surface), format!("{expect:?}"));
             let mut ids = want.triangle_id.clone();
             assert_eq!(full.instance_id, map.split(&mut ids));
             assert_eq!(full.image.triangle_id, ids);

@@ -474,7 +474,8 @@ thread_local! {
 }
 
 /// [`enters`] for every child of a wide node at once (lanes, for the compiler to vectorise):
-/// the mask of the children entered and their entry distances.
+/// the mask of the children entered and their entry distances. The unpadded test of
+/// `bvh/single.rs` with the padding added (its helpers are private to `bvh`).
 #[inline(always)]
 fn children(
     n: &WideNode,
