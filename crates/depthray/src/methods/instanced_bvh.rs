@@ -53,8 +53,9 @@
 //!
 //! Costs against the merged mesh's packet traversal: rays go one at a time through both
 //! levels, and every candidate triangle costs three f64 transforms, so a view is slower (the
-//! ratio is measured by `benches/instances.py`); the build is one BVH per distinct mesh and a
-//! sort of the instances, so a scene of many copies builds in the time of one.
+//! ratio is measured by `benches/instances.py`); the build is one BVH per distinct mesh, one
+//! pass over every instance's vertices (the exact bounds the merged mesh's frame needs) and a
+//! median-split tree over the instances, a fraction of the merged mesh's build.
 
 // Lane loops index fixed-width arrays by lane on purpose (see `PreparedRay::nearest_soa`).
 #![allow(clippy::needless_range_loop)]
