@@ -120,6 +120,34 @@ def test_a_batch_takes_glb_files(glb, tmp_path):
     assert list(out.rglob("front_mask.png")) and list(out.rglob("cameras.json"))
 
 
+def test_batch_and_render_of_a_glb_write_one_instance_id_per_node(glb, tmp_path):
+    """The instance PNG of a scene file names its nodes (it once held instance 0 everywhere:
+    the file was loaded merged), and its depth is the merged mesh's."""
+    from batch_helpers import run_batch
+    from test_cli import read_png16
+
+    path, _ = glb
+    inst = depthray.load_scene(path)
+    cam_out = tmp_path / "b"
+    run_batch(path, "-o", cam_out, "--views", "front", "--size", "48", "--format", "npy,instance",
+              check_rc=0)
+    (png,) = cam_out.rglob("front_instance.png")
+    ids = read_png16(png).astype(np.int64)
+    assert set(np.unique(ids)) == {0, 1, 2, 3}
+    depth = np.load(png.parent / "front.npy")
+    np.testing.assert_array_equal(ids > 0, np.isfinite(depth))
+    cams = depthray.load_cameras(png.parent / "cameras.json")
+    r = depthray.Scene(inst, "auto").render(cams[0][1], full=True)
+    np.testing.assert_array_equal(ids - 1, r.instance_id)
+    np.testing.assert_array_equal(depth, r.depth)
+    out = tmp_path / "r"
+    from depthray.cli import main
+
+    assert main(["render", str(path), "-o", str(out), "--views", "front", "--size", "48",
+                 "--format", "instance"]) == 0
+    np.testing.assert_array_equal(read_png16(out / "front_instance.png"), ids)
+
+
 def test_bad_gltf_names_the_file(tmp_path):
     bad = tmp_path / "broken.glb"
     bad.write_bytes(b"glTF\x02\x00\x00\x00" + b"\x00" * 12)
@@ -163,3 +191,48 @@ def test_open3d_meshes_convert(spot):
         m = depthray.as_mesh(cls(spot.vertices.astype(np.float64), spot.faces.astype(np.int64)))
         np.testing.assert_array_equal(m.vertices, spot.vertices)
         np.testing.assert_array_equal(m.faces, spot.faces)
+
+
+def test_bvh_shares_geometry_and_renders_every_output_like_the_merged_mesh(spot):
+    """``bvh`` traces instances through one BVH per mesh: the depth, ids, surface outputs and
+    ray queries of a scene of rotated, scaled and overlapping copies are the merged mesh's."""
+    items = [(spot, moved(0.1 * k, 0.05 * k, -0.2 * k, 1.0 + 0.1 * k, 0.4 * k)) for k in range(6)]
+    items.append(items[0])  # an exact overlap: every hit of it ties and instance 0 wins
+    scene = depthray.Scene(items, "bvh")
+    assert scene.shares_geometry and scene.method == "bvh"
+    assert not depthray.Scene(items, "raster").shares_geometry
+    assert not depthray.Scene(spot, "bvh").shares_geometry  # one mesh: nothing to share
+    merged = depthray.as_mesh(depthray.Scene(items, "naive"))
+    oracle = depthray.Scene(merged, "naive")
+    n = spot.num_triangles
+    for _, cam in depthray.view_cameras(merged, "fibonacci:3", size=40):
+        r = scene.render(cam, outputs=["normal", "points", "uv"], depth="distance")
+        e = oracle.render(cam, outputs=["normal", "points", "uv"], depth="distance")
+        np.testing.assert_array_equal(r.depth, e.depth)
+        hit = r.instance_id >= 0
+        assert hit.sum() > 100 and 6 not in set(np.unique(r.instance_id))
+        np.testing.assert_array_equal(r.instance_id[hit] * n + r.triangle_id[hit],
+                                      e.triangle_id[hit])
+        for name in ("normal", "points", "uv"):
+            np.testing.assert_array_equal(getattr(r, name), getattr(e, name))
+        o, d = cam.rays()
+        got = scene.cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
+        np.testing.assert_array_equal(got.triangle_id, e.triangle_id.ravel())
+    np.testing.assert_array_equal(scene.mesh.vertices, merged.vertices)
+
+
+def test_the_benchmark_section_on_instances_shows_every_case():
+    from depthray.bench_report import instances_section
+
+    case = {"case": "one", "instances": 1, "triangles": 10, "shares_geometry": False,
+            "build_s": 0.5, "render_s": 0.1, "peak_mb": 100.0, "increment_mb": 40.0}
+    doc = {"command": "python benches/instances.py", "date": "d", "mesh": "m.ply", "size": 64,
+           "machine": {"load": 1.0, "cores": 2},
+           "cases": [case, dict(case, case="shared", instances=100, triangles=1000,
+                                shares_geometry=True, peak_mb=120.0)],
+           "speed": {"instances": 10, "size": 64, "rounds": 3, "shared_ms": 30.0,
+                     "merged_ms": 10.0, "ratio": 3.0, "build_shared_s": 0.5,
+                     "build_merged_s": 5.0}}
+    text = "\n".join(instances_section(doc))
+    assert "| 100 instances | 1,000 | shared | 120 | 40 | 1.20 |" in text
+    assert "× 3.00" in text and text.startswith("## Scenes of instances")

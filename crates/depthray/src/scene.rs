@@ -70,25 +70,9 @@ impl Scene {
     }
 
     pub fn render(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
-        if opts.row_stride == 0 {
-            return Err(Error::arg("row_stride must be at least 1"));
-        }
-        crate::memory::reserve(
-            &format!("a {}x{} view", camera.width, camera.height),
-            crate::memory::render_bytes(camera.width, camera.height),
-        )?;
-        if camera.model.is_panoramic() || camera.is_clipped() {
-            return self.render_by_rays(camera, opts);
-        }
-        // Every render goes through the mesh's frame (see [`crate::frame`]): the camera
-        // mapped into it once, the depths mapped back; no method sees world coordinates.
+        let query = || Ok(self.ray_query());
         let frame = self.mesh.frame();
-        if frame.is_identity() {
-            return Ok(self.renderer.render(camera, opts));
-        }
-        let mut out = self.renderer.render(&camera.in_frame(frame)?, opts);
-        frame.image_to_world(&mut out.image);
-        Ok(out)
+        render_view(&*self.renderer, frame, self.requested, query, camera, opts)
     }
 
     /// Renders the views of `cameras` (at least one, all of one size) at once, in their order:
@@ -96,28 +80,7 @@ impl Scene {
     /// share work between views ([`Renderer::render_many`]) make this faster than one view
     /// after the other; panoramic and clipped cameras render one by one.
     pub fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Result<Vec<Rendered>> {
-        let Some(first) = cameras.first() else {
-            return Err(Error::arg("cameras is empty: give at least one camera"));
-        };
-        if opts.row_stride == 0 {
-            return Err(Error::arg("row_stride must be at least 1"));
-        }
-        let (w, h) = (first.width, first.height);
-        if let Some((i, c)) = cameras
-            .iter()
-            .enumerate()
-            .find(|(_, c)| (c.width, c.height) != (w, h))
-        {
-            return Err(Error::arg(format!(
-                "cameras[{i}] is {}x{} but cameras[0] is {w}x{h}: the views of one call must \
-                 share one size",
-                c.width, c.height
-            )));
-        }
-        crate::memory::reserve(
-            &format!("{} views of {w}x{h}", cameras.len()),
-            crate::memory::render_bytes(w, h).saturating_mul(cameras.len() as u64),
-        )?;
+        check_many(cameras, opts)?;
         if cameras
             .iter()
             .any(|c| c.model.is_panoramic() || c.is_clipped())
@@ -138,56 +101,120 @@ impl Scene {
         }
         Ok(out)
     }
+}
 
-    /// A panoramic camera ([`crate::camera::Model`]) or a clipped one ([`Camera::near`]): its
-    /// rays through the ray query (the BVH, one ray at a time, `naive`'s hits bit for bit)
-    /// with the camera's clip distances as the ray interval (camera-frame z of 1 for pinhole
-    /// rays, so a pinhole camera clips in z). For panoramic cameras the methods that need a
-    /// pinhole projection (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse and
-    /// depth is `distance` only; a clipped pinhole view is traced this way whatever the
-    /// scene's method.
-    fn render_by_rays(&self, camera: &Camera, opts: &RenderOptions) -> Result<Rendered> {
-        let model = camera.model.name();
-        let panoramic = camera.model.is_panoramic();
-        if panoramic && !matches!(self.requested, Method::Naive | Method::Bvh | Method::Auto) {
-            return Err(Error::arg(format!(
-                "method {} needs a pinhole (perspective or orthographic) camera; a {model} \
-                 camera renders with naive, bvh or auto",
-                self.requested.name()
-            )));
-        }
-        if panoramic && opts.depth != DepthKind::Distance {
-            return Err(Error::arg(format!(
-                "depth kind {:?} is not defined for a {model} camera; use depth \"distance\"",
-                opts.depth.name()
-            )));
-        }
-        let start = Instant::now();
-        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
-        let (origins, dirs) = camera.rays();
-        let w = camera.width as usize;
-        let stride = opts.row_stride as usize;
-        let traced: Vec<usize> = (0..dirs.len())
-            .filter(|&i| (i / w) % stride == 0 && dirs[i] != [0.0; 3])
-            .collect();
-        let o: Vec<[f64; 3]> = traced.iter().map(|&i| origins[i]).collect();
-        let d: Vec<[f64; 3]> = traced.iter().map(|&i| dirs[i]).collect();
-        let hits = self.ray_query().cast(&o, &d, camera.near, camera.far)?;
-        for (k, &i) in traced.iter().enumerate() {
-            let (u, v) = ((i % w) as u32, (i / w) as u32);
-            image.depth[i] = if panoramic || !hits.t[k].is_finite() {
-                hits.t[k]
-            } else {
-                hit_depth(opts.depth, hits.t[k], || camera.distance_per_z(u, v))
-            };
-            image.triangle_id[i] = hits.triangle[k];
-        }
-        let stats = Stats {
-            rays: traced.len() as u64,
-            hit_pixels: image.hit_count() as u64,
-            trace_s: start.elapsed().as_secs_f64(),
-            ..Stats::default()
-        };
-        Ok(Rendered { image, stats })
+/// The checks of a call rendering several views: at least one camera, all of one size, a
+/// valid row stride, and the memory of every view's image.
+pub(crate) fn check_many(cameras: &[Camera], opts: &RenderOptions) -> Result<()> {
+    let Some(first) = cameras.first() else {
+        return Err(Error::arg("cameras is empty: give at least one camera"));
+    };
+    if opts.row_stride == 0 {
+        return Err(Error::arg("row_stride must be at least 1"));
     }
+    let (w, h) = (first.width, first.height);
+    if let Some((i, c)) = cameras
+        .iter()
+        .enumerate()
+        .find(|(_, c)| (c.width, c.height) != (w, h))
+    {
+        return Err(Error::arg(format!(
+            "cameras[{i}] is {}x{} but cameras[0] is {w}x{h}: the views of one call must \
+             share one size",
+            c.width, c.height
+        )));
+    }
+    crate::memory::reserve(
+        &format!("{} views of {w}x{h}", cameras.len()),
+        crate::memory::render_bytes(w, h).saturating_mul(cameras.len() as u64),
+    )
+}
+
+/// One view of a prepared renderer that traces `frame`'s coordinates, for any scene: the
+/// checks, then a panoramic or clipped camera through [`render_by_rays`], else the camera mapped into
+/// the frame once and the depths mapped back (see [`crate::frame`]): no method sees world
+/// coordinates.
+pub(crate) fn render_view<'a>(
+    renderer: &dyn Renderer,
+    frame: &crate::frame::Frame,
+    requested: Method,
+    query: impl FnOnce() -> Result<&'a crate::query::RayQuery>,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<Rendered> {
+    if opts.row_stride == 0 {
+        return Err(Error::arg("row_stride must be at least 1"));
+    }
+    crate::memory::reserve(
+        &format!("a {}x{} view", camera.width, camera.height),
+        crate::memory::render_bytes(camera.width, camera.height),
+    )?;
+    if camera.model.is_panoramic() || camera.is_clipped() {
+        return render_by_rays(requested, query, camera, opts);
+    }
+    if frame.is_identity() {
+        return Ok(renderer.render(camera, opts));
+    }
+    let mut out = renderer.render(&camera.in_frame(frame)?, opts);
+    frame.image_to_world(&mut out.image);
+    Ok(out)
+}
+
+/// A panoramic camera ([`crate::camera::Model`]) or a clipped one ([`Camera::near`]): its rays
+/// through the ray query (the BVH, one ray at a time, `naive`'s hits bit for bit) with the
+/// camera's clip distances as the ray interval (camera-frame z of 1 for pinhole rays, so a
+/// pinhole camera clips in z). For panoramic cameras the methods that need a pinhole
+/// projection (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse, `auto` uses the
+/// ray query whatever it resolved to, and depth is `distance` only; a clipped pinhole view is
+/// traced this way whatever the scene's method. `requested` is the method asked for; `query`
+/// gives the ray query of the scene's (merged) mesh, asked for only when the camera is
+/// accepted.
+fn render_by_rays<'a>(
+    requested: Method,
+    query: impl FnOnce() -> Result<&'a crate::query::RayQuery>,
+    camera: &Camera,
+    opts: &RenderOptions,
+) -> Result<Rendered> {
+    let model = camera.model.name();
+    let panoramic = camera.model.is_panoramic();
+    if panoramic && !matches!(requested, Method::Naive | Method::Bvh | Method::Auto) {
+        return Err(Error::arg(format!(
+            "method {} needs a pinhole (perspective or orthographic) camera; a {model} \
+             camera renders with naive, bvh or auto",
+            requested.name()
+        )));
+    }
+    if panoramic && opts.depth != DepthKind::Distance {
+        return Err(Error::arg(format!(
+            "depth kind {:?} is not defined for a {model} camera; use depth \"distance\"",
+            opts.depth.name()
+        )));
+    }
+    let start = Instant::now();
+    let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+    let (origins, dirs) = camera.rays();
+    let w = camera.width as usize;
+    let stride = opts.row_stride as usize;
+    let traced: Vec<usize> = (0..dirs.len())
+        .filter(|&i| (i / w) % stride == 0 && dirs[i] != [0.0; 3])
+        .collect();
+    let o: Vec<[f64; 3]> = traced.iter().map(|&i| origins[i]).collect();
+    let d: Vec<[f64; 3]> = traced.iter().map(|&i| dirs[i]).collect();
+    let hits = query()?.cast(&o, &d, camera.near, camera.far)?;
+    for (k, &i) in traced.iter().enumerate() {
+        let (u, v) = ((i % w) as u32, (i / w) as u32);
+        image.depth[i] = if panoramic || !hits.t[k].is_finite() {
+            hits.t[k]
+        } else {
+            hit_depth(opts.depth, hits.t[k], || camera.distance_per_z(u, v))
+        };
+        image.triangle_id[i] = hits.triangle[k];
+    }
+    let stats = Stats {
+        rays: traced.len() as u64,
+        hit_pixels: image.hit_count() as u64,
+        trace_s: start.elapsed().as_secs_f64(),
+        ..Stats::default()
+    };
+    Ok(Rendered { image, stats })
 }
