@@ -233,6 +233,43 @@ impl PreparedRay {
     }
 }
 
+impl PreparedRay {
+    /// The watertight test against `N` triangles at once (`p[lane][3 * corner + axis]`, as in
+    /// a BVH leaf), the same operations in the same order as [`PreparedRay::intersect`], laid
+    /// out as lane loops for the compiler to vectorise. Returns per lane `t` (`+inf` where it
+    /// misses) and the mask of lanes where an edge function rounded to zero: those need the
+    /// f64 fallback, so the caller redoes them with [`PreparedRay::intersect`].
+    #[inline(always)]
+    pub fn intersect_lanes<const N: usize>(&self, p: [&[f32; 9]; N]) -> ([f32; N], u32) {
+        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
+        let o = self.origin.to_array();
+        let (ox, oy, oz) = (o[kx], o[ky], o[kz]);
+        let mut t_out = [f32::INFINITY; N];
+        let mut zero = 0u32;
+        for l in 0..N {
+            let q = p[l];
+            let (az, bz, cz) = (q[kz] - oz, q[3 + kz] - oz, q[6 + kz] - oz);
+            let ax = (q[kx] - ox) - self.sx * az;
+            let ay = (q[ky] - oy) - self.sy * az;
+            let bx = (q[3 + kx] - ox) - self.sx * bz;
+            let by = (q[3 + ky] - oy) - self.sy * bz;
+            let cx = (q[6 + kx] - ox) - self.sx * cz;
+            let cy = (q[6 + ky] - oy) - self.sy * cz;
+            let u = cx * by - cy * bx;
+            let v = ax * cy - ay * cx;
+            let w = bx * ay - by * ax;
+            let z = (u == 0.0) | (v == 0.0) | (w == 0.0);
+            zero |= (z as u32) << l;
+            let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+            let det = u + v + w;
+            let t = ((u * az + v * bz + w * cz) * self.sz) / det;
+            let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+            t_out[l] = if ok { t } else { f32::INFINITY };
+        }
+        (t_out, zero)
+    }
+}
+
 crate::simd_dispatch! {
     fn nearest_soa_dispatch(ray: &PreparedRay, tris: &TriangleSoa) -> Hit {
         ray.nearest_soa_lanes::<false>(tris).0

@@ -80,38 +80,37 @@ impl RayQuery {
         t_max: f64,
     ) -> Result<RayHits> {
         check_interval(t_min, t_max)?;
-        let rays = self.local_rays(origins, directions)?;
-        let n = rays.len();
+        let n = origins.len();
         let mut out = RayHits {
             t: vec![f32::INFINITY; n],
             triangle: vec![-1; n],
             uv: vec![[0.0; 2]; n],
             normal: vec![[0.0; 3]; n],
         };
-        out.t
+        let chunks = out
+            .t
             .par_chunks_mut(TASK)
             .zip(out.triangle.par_chunks_mut(TASK))
             .zip(out.uv.par_chunks_mut(TASK))
-            .zip(out.normal.par_chunks_mut(TASK))
-            .zip(rays.par_chunks(TASK))
-            .for_each(|((((t, id), uv), normal), rays)| {
-                let (lo, hi) = local_bounds(rays, t_min, t_max);
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                let mut hits = vec![Hit::NONE; rays.len()];
-                self.bvh.nearest_single(&plain, &lo, &hi, &mut hits);
-                for (i, h) in hits.iter().enumerate() {
-                    if !h.is_hit() {
-                        continue;
-                    }
-                    t[i] = (h.t as f64 * rays[i].scale) as f32;
-                    id[i] = h.triangle as i32;
-                    let [p0, p1, p2] = self.mesh.corners(h.triangle as usize);
-                    if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(p0, p1, p2) {
-                        uv[i] = b;
-                    }
-                    normal[i] = self.normal(h.triangle as usize);
+            .zip(out.normal.par_chunks_mut(TASK));
+        self.in_chunks(origins, directions, chunks, |rays, (((t, id), uv), normal)| {
+            let (lo, hi) = local_bounds(rays, t_min, t_max);
+            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+            let mut hits = vec![Hit::NONE; rays.len()];
+            self.bvh.nearest_single(&plain, &lo, &hi, &mut hits);
+            for (i, h) in hits.iter().enumerate() {
+                if !h.is_hit() {
+                    continue;
                 }
-            });
+                t[i] = (h.t as f64 * rays[i].scale) as f32;
+                id[i] = h.triangle as i32;
+                let [p0, p1, p2] = self.mesh.corners(h.triangle as usize);
+                if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(p0, p1, p2) {
+                    uv[i] = b;
+                }
+                normal[i] = self.normal(h.triangle as usize);
+            }
+        })?;
         Ok(out)
     }
 
@@ -124,15 +123,12 @@ impl RayQuery {
         t_max: f64,
     ) -> Result<Vec<bool>> {
         check_interval(t_min, t_max)?;
-        let rays = self.local_rays(origins, directions)?;
-        let mut out = vec![false; rays.len()];
-        out.par_chunks_mut(TASK)
-            .zip(rays.par_chunks(TASK))
-            .for_each(|(out, rays)| {
-                let (lo, hi) = local_bounds(rays, t_min, t_max);
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                self.bvh.any_hit_single(&plain, &lo, &hi, out);
-            });
+        let mut out = vec![false; origins.len()];
+        self.in_chunks(origins, directions, out.par_chunks_mut(TASK), |rays, out| {
+            let (lo, hi) = local_bounds(rays, t_min, t_max);
+            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+            self.bvh.any_hit_single(&plain, &lo, &hi, out);
+        })?;
         Ok(out)
     }
 
@@ -142,15 +138,59 @@ impl RayQuery {
         origins: &[[f64; 3]],
         directions: &[[f64; 3]],
     ) -> Result<Vec<u32>> {
-        let rays = self.local_rays(origins, directions)?;
-        let mut out = vec![0; rays.len()];
-        out.par_chunks_mut(TASK)
-            .zip(rays.par_chunks(TASK))
-            .for_each(|(out, rays)| {
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                self.bvh.count_hits_single(&plain, out);
-            });
+        let mut out = vec![0; origins.len()];
+        self.in_chunks(origins, directions, out.par_chunks_mut(TASK), |rays, out| {
+            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+            self.bvh.count_hits_single(&plain, out);
+        })?;
         Ok(out)
+    }
+
+    /// Checks the rays, then runs `f` in parallel on each [`TASK`] rays mapped into the local
+    /// frame, with the matching item of `outs` (chunk `k` of `outs` belongs to rays
+    /// `k * TASK..`). The rays are mapped in each task, never all at once: one pass over the
+    /// input, no array of every local ray. A zero direction is an error naming the first such
+    /// ray.
+    fn in_chunks<O: Send>(
+        &self,
+        origins: &[[f64; 3]],
+        directions: &[[f64; 3]],
+        outs: impl IndexedParallelIterator<Item = O>,
+        f: impl Fn(&[LocalRay], O) + Sync + Send,
+    ) -> Result<()> {
+        if origins.len() != directions.len() {
+            return Err(Error::arg(format!(
+                "origins and directions must have the same length, got {} and {}",
+                origins.len(),
+                directions.len()
+            )));
+        }
+        check_finite("origins", origins)?;
+        check_finite("directions", directions)?;
+        let frame = *self.mesh.frame();
+        let n = origins.len();
+        let bad = outs
+            .enumerate()
+            .map_init(
+                || Vec::with_capacity(TASK),
+                |rays, (k, out)| {
+                    rays.clear();
+                    for i in k * TASK..(k * TASK + TASK).min(n) {
+                        match local_ray(&frame, origins[i], directions[i]) {
+                            Some(r) => rays.push(r),
+                            None => return Some(i),
+                        }
+                    }
+                    f(rays, out);
+                    None
+                },
+            )
+            .flatten()
+            .min();
+        match bad {
+            Some(i) => Err(zero_direction(i, directions[i])),
+            None => Ok(()),
+        }
     }
 
     /// Whether each point is inside the mesh (see the module docs).
@@ -178,25 +218,6 @@ impl RayQuery {
         }
         n.normalized().as_f32().to_array()
     }
-
-    fn local_rays(&self, origins: &[[f64; 3]], directions: &[[f64; 3]]) -> Result<Vec<LocalRay>> {
-        if origins.len() != directions.len() {
-            return Err(Error::arg(format!(
-                "origins and directions must have the same length, got {} and {}",
-                origins.len(),
-                directions.len()
-            )));
-        }
-        check_finite("origins", origins)?;
-        check_finite("directions", directions)?;
-        let frame = *self.mesh.frame();
-        origins
-            .par_iter()
-            .zip(directions.par_iter())
-            .enumerate()
-            .map(|(i, (&o, &d))| local_ray(&frame, o, d).ok_or_else(|| zero_direction(i, d)))
-            .collect()
-    }
 }
 
 fn zero_direction(i: usize, d: [f64; 3]) -> Error {
@@ -220,10 +241,16 @@ fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<LocalRay> {
         return None;
     }
     // Power-of-two scale bringing the direction's length into [1, 2): exact, and the identity
-    // for a camera's rays.
-    let j = -(len.log2().floor() as i32);
+    // for a camera's rays. The length scales exactly with the direction (away from under- and
+    // overflow), so minus the exponent of the length is that power; the loops only correct
+    // the guess where it is not (huge or tiny directions).
+    let e = ((len.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    let mut j = if (-900..900).contains(&e) {
+        -e
+    } else {
+        -(len.log2().floor() as i32)
+    };
     let mut dl = d * pow2(j);
-    let mut j = j;
     while dl.length() >= 2.0 {
         dl = dl * 0.5;
         j -= 1;

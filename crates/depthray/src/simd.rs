@@ -44,6 +44,116 @@ pub fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
+/// One ray against eight boxes (the children of a wide BVH node): the mask of boxes whose slab
+/// interval `[max(0, near), far * slack]` is non-empty, starts at or before `limit` and ends
+/// at or after `t_lo`, and the entry distances `max(0, near)`.
+///
+/// `lo[axis][box]`, `hi[axis][box]`: the boxes (empty ones `+inf`, `-inf`: never hit). `o`,
+/// `inv`: the ray's origin and IEEE inverse direction (never NaN); `neg[axis]`: the sign bit of
+/// `inv[axis]`, so the near plane is `hi`. Per axis the slab distances are `(plane - o) * inv`; a NaN distance
+/// (`0 * inf`, the ray in a slab plane) loses every comparison, so it never narrows the
+/// interval. The AVX2 kernel (used at levels `avx2` and `avx512`) and the lane loop give the
+/// same results bit for bit: `max(x, acc)` and `min(x, acc)` keep `acc` on NaN or equality,
+/// as `maxps`/`minps` do with `acc` second.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn ray_boxes8(
+    lo: &[[f32; 8]; 3],
+    hi: &[[f32; 8]; 3],
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+    t_lo: f32,
+    limit: f32,
+    slack: f32,
+) -> (u32, [f32; 8]) {
+    #[cfg(target_arch = "x86_64")]
+    if level() >= SimdLevel::Avx2 {
+        // SAFETY: the level is at least AVX2, so the CPU has it.
+        return unsafe { ray_boxes8_avx2(lo, hi, o, inv, neg, t_lo, limit, slack) };
+    }
+    ray_boxes8_lanes(lo, hi, o, inv, neg, t_lo, limit, slack)
+}
+
+/// [`ray_boxes8`] as lane loops (the baseline target; also the reference of the tests).
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+pub fn ray_boxes8_lanes(
+    lo: &[[f32; 8]; 3],
+    hi: &[[f32; 8]; 3],
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+    t_lo: f32,
+    limit: f32,
+    slack: f32,
+) -> (u32, [f32; 8]) {
+    let mut tn = [0.0f32; 8];
+    let mut tf = [f32::INFINITY; 8];
+    for a in 0..3 {
+        let (near, far) = if neg[a] { (&hi[a], &lo[a]) } else { (&lo[a], &hi[a]) };
+        for c in 0..8 {
+            let t0 = (near[c] - o[a]) * inv[a];
+            let t1 = (far[c] - o[a]) * inv[a];
+            tn[c] = if t0 > tn[c] { t0 } else { tn[c] };
+            tf[c] = if t1 < tf[c] { t1 } else { tf[c] };
+        }
+    }
+    let mut mask = 0u32;
+    for c in 0..8 {
+        let far = tf[c] * slack;
+        let hit = (tn[c] <= far) & (tn[c] <= limit) & (far >= t_lo);
+        mask |= (hit as u32) << c;
+    }
+    (mask, tn)
+}
+
+/// [`ray_boxes8`] with AVX2 intrinsics. LLVM vectorised the lane loop only in pieces (a
+/// scalar tail, the mask bit by bit).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+unsafe fn ray_boxes8_avx2(
+    lo: &[[f32; 8]; 3],
+    hi: &[[f32; 8]; 3],
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+    t_lo: f32,
+    limit: f32,
+    slack: f32,
+) -> (u32, [f32; 8]) {
+    use std::arch::x86_64::*;
+    let mut tn = _mm256_setzero_ps();
+    let mut tf = _mm256_set1_ps(f32::INFINITY);
+    let _ = neg;
+    for a in 0..3 {
+        let (oa, ia) = (_mm256_set1_ps(o[a]), _mm256_set1_ps(inv[a]));
+        // SAFETY: each pointer is to 8 f32s.
+        let (pl, ph) = unsafe { (_mm256_loadu_ps(lo[a].as_ptr()), _mm256_loadu_ps(hi[a].as_ptr())) };
+        let t0 = _mm256_mul_ps(_mm256_sub_ps(pl, oa), ia);
+        let t1 = _mm256_mul_ps(_mm256_sub_ps(ph, oa), ia);
+        // Near and far by the sign bit of the inverse direction (`neg`), without a branch.
+        let near = _mm256_blendv_ps(t0, t1, ia);
+        let far = _mm256_blendv_ps(t1, t0, ia);
+        tn = _mm256_max_ps(near, tn);
+        tf = _mm256_min_ps(far, tf);
+    }
+    let far = _mm256_mul_ps(tf, _mm256_set1_ps(slack));
+    let hit = _mm256_and_ps(
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LE_OQ>(tn, far),
+            _mm256_cmp_ps::<_CMP_LE_OQ>(tn, _mm256_set1_ps(limit)),
+        ),
+        _mm256_cmp_ps::<_CMP_GE_OQ>(far, _mm256_set1_ps(t_lo)),
+    );
+    let mut out = [0.0f32; 8];
+    // SAFETY: `out` holds 8 f32s.
+    unsafe { _mm256_storeu_ps(out.as_mut_ptr(), tn) };
+    (_mm256_movemask_ps(hit) as u32, out)
+}
+
 /// The best level this CPU supports.
 pub fn detected() -> SimdLevel {
     #[cfg(target_arch = "x86_64")]

@@ -10,5 +10,6 @@ mod wide;
 
 pub use build::{BinNode, BinaryBvh, BuildStats, BINS, MAX_LEAF, MAX_TRIANGLES};
 pub use packet::{LANES, PACKET_H, PACKET_W};
+pub use single::SingleStats;
 pub use traverse::BvhMethod;
 pub use wide::{leaf_of, Bvh, LeafTri, WideNode, WIDTH};

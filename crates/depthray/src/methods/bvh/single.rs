@@ -11,7 +11,7 @@
 // auto-vectorises (see `PreparedRay::nearest_soa`).
 #![allow(clippy::needless_range_loop)]
 
-use super::packet::{fmax, fmin, slab, BOX_SLACK};
+use super::packet::BOX_SLACK;
 use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::Ray;
 use crate::intersect::{Hit, PreparedRay};
@@ -25,47 +25,70 @@ enum Want {
     All,
 }
 
+/// A ray prepared for the box tests: origin, IEEE inverse direction (infinite for a zero
+/// component, never NaN), and per axis whether the inverse is negative (the near plane is
+/// then the box's max).
+struct BoxRay {
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+}
+
+impl BoxRay {
+    #[inline(always)]
+    fn new(ray: &Ray) -> BoxRay {
+        let o = ray.origin.to_array();
+        let inv = ray.dir.to_array().map(|x| 1.0 / x);
+        let neg = inv.map(f32::is_sign_negative);
+        BoxRay { o, inv, neg }
+    }
+}
+
 /// The slab test of `ray` against every child of `n`: the mask of children whose box the ray
 /// enters within `[0, limit]` (and leaves at or after `t_lo`), and their entry distances.
+///
+/// Branch-free over the lanes ([`crate::simd::ray_boxes8`]): the near and far planes are
+/// picked once per axis from the sign of the inverse direction (rounding is monotone, so this
+/// is the min and max of the two slab distances), and a NaN slab distance (`0 * inf`: the ray
+/// lies in a slab plane) loses every comparison, so it never narrows the interval (counts as
+/// inside). Empty lanes (`+inf`, `-inf`) enter at `+inf` and leave at `-inf`: never hit. Dead
+/// end: the NaN test written as `if t0.is_nan() | t1.is_nan()` with min/max selects compiled
+/// to scalar code with two branches per lane and axis, three times slower on incoherent rays.
 #[inline(always)]
-fn children(
-    n: &WideNode,
-    o: &[f32; 3],
-    inv: &[f32; 3],
-    t_lo: f32,
-    limit: f32,
-) -> (u32, [f32; WIDTH]) {
-    let mut tn = [0.0f32; WIDTH];
-    let mut tf = [f32::INFINITY; WIDTH];
-    for a in 0..3 {
-        for c in 0..WIDTH {
-            // Selects (`fmin`, `fmax`), not `f32::min`/`max`: with those, the AVX-512 build
-            // entered every child (entry distances all 0), a traversal as slow as `naive`.
-            let (near, far) = slab(n.lo[a][c], n.hi[a][c], o[a], inv[a]);
-            tn[c] = fmax(tn[c], near);
-            tf[c] = fmin(tf[c], far);
-        }
-    }
-    let mut mask = 0u32;
-    for c in 0..WIDTH {
-        let far = tf[c] * BOX_SLACK;
-        let hit = (n.child[c] != 0) & (tn[c] <= far) & (tn[c] <= limit) & (far >= t_lo);
-        mask |= (hit as u32) << c;
-    }
-    (mask, tn)
+fn children(n: &WideNode, r: &BoxRay, t_lo: f32, limit: f32) -> (u32, [f32; WIDTH]) {
+    crate::simd::ray_boxes8(&n.lo, &n.hi, r.o, r.inv, r.neg, t_lo, limit, BOX_SLACK)
+}
+
+/// Triangles per leaf-test kernel call ([`PreparedRay::intersect_lanes`]): most leaves hold
+/// at most four.
+const LEAF_LANES: usize = 4;
+
+/// What [`Bvh::nearest_single_counted`] counts, summed over its rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SingleStats {
+    /// Inner nodes whose children were tested.
+    pub nodes: u64,
+    /// Leaves entered.
+    pub leaves: u64,
+    /// Ray–triangle tests.
+    pub triangles: u64,
 }
 
 /// The traversal. Hits count when `t_lo <= t <= t_hi` (and `t > 0`, as the shared test
 /// requires). `Nearest` returns the nearest such hit; `Any` stops at the first; `All` counts
 /// every triangle hit, returned in `Hit::t` as the count.
+///
+/// The ray descends into its nearest hit child directly; only the other hit children go on
+/// the stack (farthest first), so a node with one hit child costs no stack traffic.
 #[inline(always)]
-fn traverse(
+fn traverse<const STATS: bool>(
     bvh: &Bvh,
     ray: &Ray,
     t_lo: f32,
     t_hi: f32,
     want: Want,
     stack: &mut Vec<(u32, f32)>,
+    st: &mut SingleStats,
 ) -> (Hit, u32) {
     let mut best = Hit::NONE;
     let mut count = 0u32;
@@ -73,69 +96,108 @@ fn traverse(
         return (best, 0);
     }
     let pr = PreparedRay::new(ray);
-    let o = ray.origin.to_array();
-    let d = ray.dir.to_array();
-    let inv = d.map(|x| 1.0 / x);
+    let br = BoxRay::new(ray);
     let mut limit = t_hi;
     stack.clear();
-    stack.push((0, 0.0));
-    while let Some((code, t_near)) = stack.pop() {
-        if t_near > limit * BOX_SLACK {
-            continue;
-        }
+    let mut code = 0u32;
+    'walk: loop {
         if let Some((first, n)) = leaf_of(code) {
-            for tri in &bvh.tris[first..first + n] {
-                let p = &tri.p;
-                let c = |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                let Some(t) = pr.intersect(c(0), c(1), c(2)) else {
-                    continue;
-                };
-                if t < t_lo || t > t_hi {
-                    continue;
-                }
-                match want {
-                    Want::Nearest => {
-                        best.update(t, tri.index);
+            if STATS {
+                st.leaves += 1;
+                st.triangles += n as u64;
+            }
+            let tris = &bvh.tris[first..first + n];
+            for block in tris.chunks(LEAF_LANES) {
+                let last = block.len() - 1;
+                let (t4, zero) =
+                    pr.intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
+                for (l, tri) in block.iter().enumerate() {
+                    let t = if zero >> l & 1 != 0 {
+                        let p = &tri.p;
+                        let c = |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+                        match pr.intersect(c(0), c(1), c(2)) {
+                            Some(t) => t,
+                            None => continue,
+                        }
+                    } else if t4[l] < f32::INFINITY {
+                        t4[l]
+                    } else {
+                        continue;
+                    };
+                    if t < t_lo || t > t_hi {
+                        continue;
                     }
-                    Want::Any => {
-                        return (
-                            Hit {
-                                t,
-                                triangle: tri.index,
-                            },
-                            1,
-                        )
+                    match want {
+                        Want::Nearest => {
+                            best.update(t, tri.index);
+                        }
+                        Want::Any => {
+                            return (
+                                Hit {
+                                    t,
+                                    triangle: tri.index,
+                                },
+                                1,
+                            )
+                        }
+                        Want::All => count += 1,
                     }
-                    Want::All => count += 1,
                 }
             }
             if want == Want::Nearest {
                 limit = best.t.min(t_hi);
             }
-            continue;
-        }
-        let node = &bvh.nodes[code as usize];
-        let (mut mask, tn) = children(node, &o, &inv, t_lo, limit * BOX_SLACK);
-        // Nearest-first: push the hit children farthest first.
-        let mut order = [(0.0f32, 0u32); WIDTH];
-        let mut k = 0;
-        while mask != 0 {
-            let lane = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            let child = node.child[lane];
-            match leaf_of(child) {
-                Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
-                None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
+        } else {
+            if STATS {
+                st.nodes += 1;
             }
-            let mut j = k;
-            while j > 0 && order[j - 1].0 < tn[lane] {
-                order[j] = order[j - 1];
-                j -= 1;
+            let node = &bvh.nodes[code as usize];
+            let (mut mask, tn) = children(node, &br, t_lo, limit * BOX_SLACK);
+            if mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    code = node.child[lane];
+                    continue 'walk;
+                }
+                // Two or more: sort by entry distance, push all but the nearest farthest
+                // first, descend into the nearest.
+                let mut order = [(0.0f32, 0u32); WIDTH];
+                order[0] = (tn[lane], node.child[lane]);
+                let mut k = 1;
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let child = node.child[lane];
+                    match leaf_of(child) {
+                        Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
+                        None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
+                    }
+                    let mut j = k;
+                    while j > 0 && order[j - 1].0 < tn[lane] {
+                        order[j] = order[j - 1];
+                        j -= 1;
+                    }
+                    order[j] = (tn[lane], child);
+                    k += 1;
+                }
+                stack.extend(order[..k - 1].iter().map(|&(t, child)| (child, t)));
+                code = order[k - 1].1;
+                continue 'walk;
             }
-            order[j] = (tn[lane], child);
-            k += 1;
         }
-        stack.extend(order[..k].iter().map(|&(t, child)| (child, t)));
+        // Next: the nearest deferred child that may still hold a nearer hit.
+        loop {
+            match stack.pop() {
+                None => break 'walk,
+                Some((c, t_near)) => {
+                    if t_near <= limit * BOX_SLACK {
+                        code = c;
+                        continue 'walk;
+                    }
+                }
+            }
+        }
     }
     (best, count)
 }
@@ -143,9 +205,21 @@ fn traverse(
 crate::simd_dispatch! {
     fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> () {
         let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack).0;
+            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
         }
+    }
+}
+
+crate::simd_dispatch! {
+    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> SingleStats {
+        let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
+        for i in 0..rays.len() {
+            out[i] = traverse::<true>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
+        }
+        st
     }
 }
 
@@ -153,7 +227,8 @@ crate::simd_dispatch! {
     fn any_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
         let mut stack = Vec::with_capacity(256);
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack).0.is_hit();
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack, &mut st).0.is_hit();
         }
     }
 }
@@ -162,7 +237,8 @@ crate::simd_dispatch! {
     fn all_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut [u32]) -> () {
         let mut stack = Vec::with_capacity(256);
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack).1;
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack, &mut st).1;
         }
     }
 }
@@ -174,6 +250,18 @@ impl Bvh {
     pub fn nearest_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) {
         assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
         nearest_dispatch(self, rays, t_lo, t_hi, out)
+    }
+
+    /// [`Bvh::nearest_single`], counting the nodes, leaves and triangles it visits.
+    pub fn nearest_single_counted(
+        &self,
+        rays: &[Ray],
+        t_lo: &[f32],
+        t_hi: &[f32],
+        out: &mut [Hit],
+    ) -> SingleStats {
+        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
+        nearest_counted_dispatch(self, rays, t_lo, t_hi, out)
     }
 
     /// Whether each ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at the first hit).
@@ -242,8 +330,7 @@ mod tests {
 
     crate::simd_dispatch! {
         fn children_dispatch(n: &WideNode, ray: &Ray) -> (u32, [f32; WIDTH]) {
-            let inv = ray.dir.to_array().map(|x| 1.0 / x);
-            children(n, &ray.origin.to_array(), &inv, 0.0, f32::INFINITY)
+            children(n, &BoxRay::new(ray), 0.0, f32::INFINITY)
         }
     }
 

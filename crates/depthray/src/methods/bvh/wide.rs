@@ -166,6 +166,11 @@ impl Bvh {
     pub fn wide_nodes(&self) -> usize {
         self.nodes.len()
     }
+    /// Bytes held by the nodes and the leaf triangles.
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<WideNode>()
+            + self.tris.len() * std::mem::size_of::<LeafTri>()
+    }
     /// Levels of wide nodes on the longest path (1 = the root only).
     pub fn wide_depth(&self) -> usize {
         self.wide_depth
