@@ -292,6 +292,41 @@ def _retrieval_section(doc: dict) -> List[str]:
     return L + [""]
 
 
+def cast_rays_section(doc: dict) -> List[str]:
+    """The "cast_rays" section of ``benches/cast_rays.py --json``'s results: rays per second of
+    ``Scene.cast_rays`` and Open3D's ``RaycastingScene.cast_rays`` on the same rays, per mesh
+    and thread count, and a camera's rays through ``cast_rays`` against the packet renderer."""
+    la0, la1 = doc.get("load_avg_start"), doc.get("load_avg_end")
+    load = (f" Load average (1, 5, 15 min) {', '.join(map(str, la0))} at the start and "
+            f"{', '.join(map(str, la1))} at the end, on {doc.get('cores')} cores."
+            if la0 and la1 else "")
+    rows = doc["results"]
+    size = rows[0]["size"] if rows else 0
+    L = ["## cast_rays", "",
+         f"`{doc['command']}`, run {doc['date']}.{load} Incoherent rays: origins on a sphere "
+         "of twice the bounding radius, targets uniform in the bounding box; camera rays: the "
+         f"`front` view's {size}² pixels. Each mesh and thread count in a fresh process, the "
+         "runners alternating, median of the rounds; hits checked against Open3D's and the "
+         "camera's rays against its rendered image bit for bit. *× Open3D* is depthray's "
+         "rays/s over Open3D's (above 1: depthray is faster).", "",
+         "| mesh | threads | incoherent Mrays/s | Open3D Mrays/s | × Open3D | camera Mrays/s "
+         "| packet render Mrays/s | Open3D camera Mrays/s | × Open3D camera |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+
+    def rate(n, t):
+        return f"{n / t / 1e6:.2f}" if t else "–"
+
+    for r in rows:
+        inc, cam = r["incoherent_s"], r["camera_s"]
+        n, m = r["rays"], r["size"] ** 2
+        o3, o3c = inc.get("open3d"), cam.get("open3d")
+        L.append(f"| {r['mesh']} | {r['threads']} | {rate(n, inc['depthray'])} | {rate(n, o3)} | "
+                 + (f"{o3 / inc['depthray']:.2f}" if o3 else "–")
+                 + f" | {rate(m, cam['depthray'])} | {rate(m, cam['packet'])} | {rate(m, o3c)} | "
+                 + (f"{o3c / cam['depthray']:.2f}" if o3c else "–") + " |")
+    return L + [""]
+
+
 def page(report: dict, plot_rel: Optional[str], json_rel: str,
          retrieval: Optional[dict] = None) -> str:
     """The Markdown of the benchmark page for ``report``."""

@@ -43,6 +43,10 @@ fn rows3<T: Copy>(a: &numpy::ndarray::ArrayView2<'_, T>, what: &str) -> PyResult
             a.shape()
         )));
     }
+    if let Some(flat) = a.as_slice() {
+        // C-contiguous (the usual case): one pass over the buffer.
+        return Ok(flat.chunks_exact(3).map(|r| [r[0], r[1], r[2]]).collect());
+    }
     Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
 
@@ -609,8 +613,8 @@ impl RayHits {
 fn ray_hits(py: Python<'_>, h: CoreRayHits) -> PyResult<RayHits> {
     let n = h.t.len();
     let hits = h.triangle.iter().filter(|&&i| i >= 0).count();
-    let flat2: Vec<f32> = h.uv.into_iter().flatten().collect();
-    let flat3: Vec<f32> = h.normal.into_iter().flatten().collect();
+    let flat2: Vec<f32> = h.uv.into_flattened();
+    let flat3: Vec<f32> = h.normal.into_flattened();
     Ok(RayHits {
         t: h.t.into_pyarray(py).unbind(),
         triangle_id: h.triangle.into_pyarray(py).unbind(),

@@ -24,7 +24,13 @@ use depthray::test_util::hash01;
 fn cpu_seconds() -> f64 {
     static START: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
     match std::fs::read_to_string("/proc/thread-self/schedstat") {
-        Ok(s) => s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0) * 1e-9,
+        Ok(s) => {
+            s.split_whitespace()
+                .next()
+                .and_then(|x| x.parse::<f64>().ok())
+                .unwrap_or(0.0)
+                * 1e-9
+        }
         Err(_) => START.get_or_init(Instant::now).elapsed().as_secs_f64(),
     }
 }
@@ -124,9 +130,10 @@ fn main() {
         .num_threads(1)
         .build()
         .expect("pool");
+    let mut at = vec![0u32; n];
     pool.install(|| {
         let (t, _) = best_of(3, || {
-            bvh.nearest_single(&rays, &lo_t, &hi_t, &mut hits);
+            bvh.nearest_single(&rays, &lo_t, &hi_t, &mut hits, &mut at);
         });
         println!("traversal     {:7.1} ns/ray", t * 1e9 / n as f64);
         // The same rays ordered by the triangle they hit: the most coherent order there is.
@@ -135,9 +142,12 @@ fn main() {
         let sorted: Vec<Ray> = idx.iter().map(|&i| rays[i]).collect();
         let mut h2 = vec![Hit::NONE; n];
         let (t, _) = best_of(3, || {
-            bvh.nearest_single(&sorted, &lo_t, &hi_t, &mut h2);
+            bvh.nearest_single(&sorted, &lo_t, &hi_t, &mut h2, &mut at);
         });
-        println!("traversal, rays sorted by hit {:7.1} ns/ray", t * 1e9 / n as f64);
+        println!(
+            "traversal, rays sorted by hit {:7.1} ns/ray",
+            t * 1e9 / n as f64
+        );
         let (t, _) = best_of(3, || {
             query
                 .cast(&origins, &dirs, 0.0, f64::INFINITY)

@@ -248,25 +248,36 @@ impl PreparedRay {
         let mut zero = 0u32;
         for l in 0..N {
             let q = p[l];
-            let (az, bz, cz) = (q[kz] - oz, q[3 + kz] - oz, q[6 + kz] - oz);
-            let ax = (q[kx] - ox) - self.sx * az;
-            let ay = (q[ky] - oy) - self.sy * az;
-            let bx = (q[3 + kx] - ox) - self.sx * bz;
-            let by = (q[3 + ky] - oy) - self.sy * bz;
-            let cx = (q[6 + kx] - ox) - self.sx * cz;
-            let cy = (q[6 + ky] - oy) - self.sy * cz;
-            let u = cx * by - cy * bx;
-            let v = ax * cy - ay * cx;
-            let w = bx * ay - by * ax;
-            let z = (u == 0.0) | (v == 0.0) | (w == 0.0);
+            let corner = |c: usize| [q[3 * c + kx], q[3 * c + ky], q[3 * c + kz]];
+            let (t, z) = self.lane(corner(0), corner(1), corner(2), [ox, oy, oz]);
             zero |= (z as u32) << l;
-            let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
-            let det = u + v + w;
-            let t = ((u * az + v * bz + w * cz) * self.sz) / det;
-            let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
-            t_out[l] = if ok { t } else { f32::INFINITY };
+            t_out[l] = t;
         }
         (t_out, zero)
+    }
+
+    /// The watertight test's arithmetic for one triangle, as [`PreparedRay::intersect`] does it
+    /// (the same operations in the same order), written for lane loops: corners and origin
+    /// already permuted to `[kx, ky, kz]`. Returns `t` (`+inf` for a miss) and whether an edge
+    /// function rounded to zero (then only the f64 fallback of `intersect` decides).
+    #[inline(always)]
+    fn lane(&self, a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3]) -> (f32, bool) {
+        let (az, bz, cz) = (a[2] - o[2], b[2] - o[2], c[2] - o[2]);
+        let ax = (a[0] - o[0]) - self.sx * az;
+        let ay = (a[1] - o[1]) - self.sy * az;
+        let bx = (b[0] - o[0]) - self.sx * bz;
+        let by = (b[1] - o[1]) - self.sy * bz;
+        let cx = (c[0] - o[0]) - self.sx * cz;
+        let cy = (c[1] - o[1]) - self.sy * cz;
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        let zero = (u == 0.0) | (v == 0.0) | (w == 0.0);
+        let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
+        let det = u + v + w;
+        let t = ((u * az + v * bz + w * cz) * self.sz) / det;
+        let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
+        (if ok { t } else { f32::INFINITY }, zero)
     }
 }
 
@@ -306,23 +317,14 @@ impl PreparedRay {
             let mut t_out = [f32::INFINITY; SOA_LANES];
             let mut zero = false;
             for l in 0..SOA_LANES {
-                let (az, bz, cz) = (az_[l] - oz, bz_[l] - oz, cz_[l] - oz);
-                let ax = (ax_[l] - ox) - self.sx * az;
-                let ay = (ay_[l] - oy) - self.sy * az;
-                let bx = (bx_[l] - ox) - self.sx * bz;
-                let by = (by_[l] - oy) - self.sy * bz;
-                let cx = (cx_[l] - ox) - self.sx * cz;
-                let cy = (cy_[l] - oy) - self.sy * cz;
-                let u = cx * by - cy * bx;
-                let v = ax * cy - ay * cx;
-                let w = bx * ay - by * ax;
-                zero |= (u == 0.0) | (v == 0.0) | (w == 0.0);
-                let mixed =
-                    ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
-                let det = u + v + w;
-                let t = ((u * az + v * bz + w * cz) * self.sz) / det;
-                let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
-                t_out[l] = if ok { t } else { f32::INFINITY };
+                let (t, z) = self.lane(
+                    [ax_[l], ay_[l], az_[l]],
+                    [bx_[l], by_[l], bz_[l]],
+                    [cx_[l], cy_[l], cz_[l]],
+                    [ox, oy, oz],
+                );
+                zero |= z;
+                t_out[l] = t;
             }
             if zero {
                 for i in r {
@@ -461,6 +463,46 @@ mod tests {
         let (hit, updates) = r.nearest_soa_counted(&soa);
         assert_eq!(hit.t, 1.0);
         assert_eq!(updates, 5);
+    }
+
+    /// `intersect_lanes` equals `intersect` bit for bit on every lane that needs no f64
+    /// fallback, and flags the lanes that do.
+    #[test]
+    fn lanes_match_one_at_a_time() {
+        let mesh = crate::test_util::perturbed_icosphere(2, 1.0, 0.2);
+        let tris: Vec<[f32; 9]> = (0..mesh.num_triangles())
+            .map(|i| {
+                let c = mesh.corners(i);
+                std::array::from_fn(|k| c[k / 3].to_array()[k % 3])
+            })
+            .collect();
+        // Rays from inside, and axis-aligned rays through vertices (edge functions of zero).
+        for k in 0..400u64 {
+            let h = |j| crate::test_util::hash01(k * 7 + j) as f32 * 2.0 - 1.0;
+            let r = if k % 4 == 0 {
+                let v = mesh.corners(k as usize % mesh.num_triangles())[0];
+                PreparedRay::new(&Ray {
+                    origin: Vec3::new(v.x, v.y, -3.0),
+                    dir: Vec3::new(0.0, 0.0, 1.0),
+                })
+            } else {
+                PreparedRay::new(&Ray {
+                    origin: Vec3::new(h(0) * 0.3, h(1) * 0.3, h(2) * 0.3),
+                    dir: Vec3::new(h(3), h(4), h(5)),
+                })
+            };
+            for block in tris.chunks_exact(4) {
+                let (t, zero) = r.intersect_lanes::<4>(std::array::from_fn(|l| &block[l]));
+                for (l, p) in block.iter().enumerate() {
+                    let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+                    let want = r.intersect(c(0), c(1), c(2));
+                    if zero >> l & 1 == 0 {
+                        let got = (t[l] < f32::INFINITY).then_some(t[l]);
+                        assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+                    }
+                }
+            }
+        }
     }
 
     #[test]

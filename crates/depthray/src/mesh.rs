@@ -208,6 +208,12 @@ impl Mesh {
         }
     }
 
+    /// Whether the world positions are the traced ones themselves (f32 input in the identity
+    /// frame): then [`Mesh::world_corners`] equals [`Mesh::corners`] converted to f64.
+    pub fn world_is_traced(&self) -> bool {
+        matches!(self.world, World::Traced)
+    }
+
     /// The frame [`Mesh::positions`] are in.
     pub fn frame(&self) -> &Frame {
         &self.frame

@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use crate::camera::Ray;
 use crate::error::{Error, Result};
 use crate::frame::{pow2, Frame};
-use crate::geom::DVec3;
+use crate::geom::{DVec3, Vec3};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
 use crate::methods::bvh::Bvh;
@@ -93,24 +93,40 @@ impl RayQuery {
             .zip(out.triangle.par_chunks_mut(TASK))
             .zip(out.uv.par_chunks_mut(TASK))
             .zip(out.normal.par_chunks_mut(TASK));
-        self.in_chunks(origins, directions, chunks, |rays, (((t, id), uv), normal)| {
-            let (lo, hi) = local_bounds(rays, t_min, t_max);
-            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-            let mut hits = vec![Hit::NONE; rays.len()];
-            self.bvh.nearest_single(&plain, &lo, &hi, &mut hits);
-            for (i, h) in hits.iter().enumerate() {
-                if !h.is_hit() {
-                    continue;
+        self.in_chunks(
+            origins,
+            directions,
+            chunks,
+            |rays, (((t, id), uv), normal)| {
+                let (lo, hi) = local_bounds(rays, t_min, t_max);
+                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+                let mut hits = vec![Hit::NONE; rays.len()];
+                let mut at = vec![0; rays.len()];
+                self.bvh
+                    .nearest_single(&plain, &lo, &hi, &mut hits, &mut at);
+                let traced = self.mesh.world_is_traced();
+                for (i, h) in hits.iter().enumerate() {
+                    if !h.is_hit() {
+                        continue;
+                    }
+                    t[i] = (h.t as f64 * rays[i].scale) as f32;
+                    id[i] = h.triangle as i32;
+                    // The hit's corners from its leaf record (just read by the traversal, so in
+                    // cache; the mesh's own arrays cost cache misses per hit on big meshes): the
+                    // same f32 corners as `Mesh::corners`.
+                    let p = &self.bvh.tris[at[i] as usize].p;
+                    let c = [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
+                    if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(c[0], c[1], c[2]) {
+                        uv[i] = b;
+                    }
+                    normal[i] = if traced {
+                        unit_normal(c.map(|v| v.as_f64()), c)
+                    } else {
+                        self.normal(h.triangle as usize)
+                    };
                 }
-                t[i] = (h.t as f64 * rays[i].scale) as f32;
-                id[i] = h.triangle as i32;
-                let [p0, p1, p2] = self.mesh.corners(h.triangle as usize);
-                if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(p0, p1, p2) {
-                    uv[i] = b;
-                }
-                normal[i] = self.normal(h.triangle as usize);
-            }
-        })?;
+            },
+        )?;
         Ok(out)
     }
 
@@ -124,11 +140,16 @@ impl RayQuery {
     ) -> Result<Vec<bool>> {
         check_interval(t_min, t_max)?;
         let mut out = vec![false; origins.len()];
-        self.in_chunks(origins, directions, out.par_chunks_mut(TASK), |rays, out| {
-            let (lo, hi) = local_bounds(rays, t_min, t_max);
-            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-            self.bvh.any_hit_single(&plain, &lo, &hi, out);
-        })?;
+        self.in_chunks(
+            origins,
+            directions,
+            out.par_chunks_mut(TASK),
+            |rays, out| {
+                let (lo, hi) = local_bounds(rays, t_min, t_max);
+                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+                self.bvh.any_hit_single(&plain, &lo, &hi, out);
+            },
+        )?;
         Ok(out)
     }
 
@@ -139,10 +160,15 @@ impl RayQuery {
         directions: &[[f64; 3]],
     ) -> Result<Vec<u32>> {
         let mut out = vec![0; origins.len()];
-        self.in_chunks(origins, directions, out.par_chunks_mut(TASK), |rays, out| {
-            let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-            self.bvh.count_hits_single(&plain, out);
-        })?;
+        self.in_chunks(
+            origins,
+            directions,
+            out.par_chunks_mut(TASK),
+            |rays, out| {
+                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+                self.bvh.count_hits_single(&plain, out);
+            },
+        )?;
         Ok(out)
     }
 
@@ -209,15 +235,20 @@ impl RayQuery {
 
     /// The unit geometric normal of triangle `i` in world coordinates.
     fn normal(&self, i: usize) -> [f32; 3] {
-        let [a, b, c] = self.mesh.world_corners(i);
-        let mut n = (b - a).cross(c - a);
-        if n.length() == 0.0 || !n.length().is_finite() {
-            // Under- or overflow of the world product: the traced corners have the direction.
-            let [a, b, c] = self.mesh.corners(i).map(|p| p.as_f64());
-            n = (b - a).cross(c - a);
-        }
-        n.normalized().as_f32().to_array()
+        unit_normal(self.mesh.world_corners(i), self.mesh.corners(i))
     }
+}
+
+/// The unit normal of the triangle with world corners `w`; where their product under- or
+/// overflows, of the traced corners `traced` (which have the same direction).
+fn unit_normal(w: [DVec3; 3], traced: [Vec3; 3]) -> [f32; 3] {
+    let [a, b, c] = w;
+    let mut n = (b - a).cross(c - a);
+    if n.length() == 0.0 || !n.length().is_finite() {
+        let [a, b, c] = traced.map(|p| p.as_f64());
+        n = (b - a).cross(c - a);
+    }
+    n.normalized().as_f32().to_array()
 }
 
 fn zero_direction(i: usize, d: [f64; 3]) -> Error {

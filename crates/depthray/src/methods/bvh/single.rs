@@ -1,11 +1,19 @@
 //! Single-ray traversal of the wide BVH, for rays with no coherence (any origins and
 //! directions): nearest hit within an interval, any hit (occlusion), and every hit (counting).
 //!
-//! One ray descends alone: the slab test of all [`WIDTH`] children of a node at once (pbrt's
-//! robust `IntersectP`, far distances and the best hit scaled by [`BOX_SLACK`], NaN slab
-//! distances counting as inside, as in [`super::packet::Packet::ray_box`]), children pushed
-//! farthest first, and the shared watertight test [`PreparedRay::intersect`] in the leaves
-//! under the shared tie rule. So the nearest hit of a ray is `naive`'s bit for bit.
+//! One ray descends alone, as Embree's single-ray kernels do: the slab test of all [`WIDTH`]
+//! children of a node at once ([`crate::simd::ray_boxes8`]: pbrt's robust `IntersectP`, far
+//! distances and the best hit scaled by [`BOX_SLACK`], NaN slab distances counting as inside,
+//! as in [`super::packet::Packet::ray_box`]), the ray going on into its nearest hit child and
+//! the other hit children pushed farthest first, and in the leaves the shared watertight test
+//! four triangles at a time ([`PreparedRay::intersect_lanes`], the f64 fallback through
+//! [`PreparedRay::intersect`]) under the shared tie rule. So the nearest hit of a ray is
+//! `naive`'s bit for bit.
+//!
+//! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step);
+//! the tree's arrays are backed by huge pages where the system allows (see
+//! `wide::advise_huge_pages`). Dead ends: leaves of at most 2 triangles without the SAH
+//! (`MIN_LEAF = 2`) visited more nodes for fewer triangles, no faster, with 30 % more memory.
 
 // Lane loops index fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
@@ -15,7 +23,7 @@ use super::packet::BOX_SLACK;
 use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::Ray;
 use crate::intersect::{Hit, PreparedRay};
-use crate::simd::prefetch;
+use crate::simd::{prefetch, ray_boxes8, SlabRay};
 
 /// What a traversal looks for.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -23,25 +31,6 @@ enum Want {
     Nearest,
     Any,
     All,
-}
-
-/// A ray prepared for the box tests: origin, IEEE inverse direction (infinite for a zero
-/// component, never NaN), and per axis whether the inverse is negative (the near plane is
-/// then the box's max).
-struct BoxRay {
-    o: [f32; 3],
-    inv: [f32; 3],
-    neg: [bool; 3],
-}
-
-impl BoxRay {
-    #[inline(always)]
-    fn new(ray: &Ray) -> BoxRay {
-        let o = ray.origin.to_array();
-        let inv = ray.dir.to_array().map(|x| 1.0 / x);
-        let neg = inv.map(f32::is_sign_negative);
-        BoxRay { o, inv, neg }
-    }
 }
 
 /// The slab test of `ray` against every child of `n`: the mask of children whose box the ray
@@ -55,8 +44,8 @@ impl BoxRay {
 /// end: the NaN test written as `if t0.is_nan() | t1.is_nan()` with min/max selects compiled
 /// to scalar code with two branches per lane and axis, three times slower on incoherent rays.
 #[inline(always)]
-fn children(n: &WideNode, r: &BoxRay, t_lo: f32, limit: f32) -> (u32, [f32; WIDTH]) {
-    crate::simd::ray_boxes8(&n.lo, &n.hi, r.o, r.inv, r.neg, t_lo, limit, BOX_SLACK)
+fn children(n: &WideNode, r: &SlabRay, t_lo: f32, limit: f32) -> (u32, [f32; WIDTH]) {
+    ray_boxes8(&n.lo, &n.hi, r, t_lo, limit, BOX_SLACK)
 }
 
 /// Triangles per leaf-test kernel call ([`PreparedRay::intersect_lanes`]): most leaves hold
@@ -75,8 +64,8 @@ pub struct SingleStats {
 }
 
 /// The traversal. Hits count when `t_lo <= t <= t_hi` (and `t > 0`, as the shared test
-/// requires). `Nearest` returns the nearest such hit; `Any` stops at the first; `All` counts
-/// every triangle hit, returned in `Hit::t` as the count.
+/// requires). `Nearest` returns the nearest such hit and its position in [`Bvh::tris`]; `Any`
+/// stops at the first; `All` counts every triangle hit, returned as the count.
 ///
 /// The ray descends into its nearest hit child directly; only the other hit children go on
 /// the stack (farthest first), so a node with one hit child costs no stack traffic.
@@ -92,11 +81,12 @@ fn traverse<const STATS: bool>(
 ) -> (Hit, u32) {
     let mut best = Hit::NONE;
     let mut count = 0u32;
+    let mut at = u32::MAX;
     if bvh.nodes.is_empty() {
         return (best, 0);
     }
     let pr = PreparedRay::new(ray);
-    let br = BoxRay::new(ray);
+    let br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
     let mut limit = t_hi;
     stack.clear();
     let mut code = 0u32;
@@ -107,14 +97,15 @@ fn traverse<const STATS: bool>(
                 st.triangles += n as u64;
             }
             let tris = &bvh.tris[first..first + n];
-            for block in tris.chunks(LEAF_LANES) {
+            for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
                 let last = block.len() - 1;
-                let (t4, zero) =
-                    pr.intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
+                let (t4, zero) = pr
+                    .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
                 for (l, tri) in block.iter().enumerate() {
                     let t = if zero >> l & 1 != 0 {
                         let p = &tri.p;
-                        let c = |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+                        let c =
+                            |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
                         match pr.intersect(c(0), c(1), c(2)) {
                             Some(t) => t,
                             None => continue,
@@ -129,7 +120,9 @@ fn traverse<const STATS: bool>(
                     }
                     match want {
                         Want::Nearest => {
-                            best.update(t, tri.index);
+                            if best.update(t, tri.index) {
+                                at = (first + b * LEAF_LANES + l) as u32;
+                            }
                         }
                         Want::Any => {
                             return (
@@ -199,15 +192,15 @@ fn traverse<const STATS: bool>(
             }
         }
     }
-    (best, count)
+    (best, if want == Want::All { count } else { at })
 }
 
 crate::simd_dispatch! {
-    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> () {
+    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
         let mut stack = Vec::with_capacity(256);
         let mut st = SingleStats::default();
         for i in 0..rays.len() {
-            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
+            (out[i], at[i]) = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st);
         }
     }
 }
@@ -246,10 +239,20 @@ crate::simd_dispatch! {
 impl Bvh {
     /// The nearest hit of each ray with `t_lo[i] <= t <= t_hi[i]` (`t` the ray parameter, `dir`
     /// not normalised; the shared test and tie rule: `naive`'s hit bit for bit), one ray at a
-    /// time on the calling thread. All slices have one entry per ray.
-    pub fn nearest_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) {
-        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        nearest_dispatch(self, rays, t_lo, t_hi, out)
+    /// time on the calling thread, and in `at` the hit's position in [`Bvh::tris`] (whose
+    /// corners the traversal has just read; `u32::MAX` for a miss). All slices have one entry
+    /// per ray.
+    pub fn nearest_single(
+        &self,
+        rays: &[Ray],
+        t_lo: &[f32],
+        t_hi: &[f32],
+        out: &mut [Hit],
+        at: &mut [u32],
+    ) {
+        let n = rays.len();
+        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n && at.len() == n);
+        nearest_dispatch(self, rays, t_lo, t_hi, out, at)
     }
 
     /// [`Bvh::nearest_single`], counting the nodes, leaves and triangles it visits.
@@ -303,7 +306,15 @@ mod tests {
         let n = rays.len();
         let (lo, hi) = (vec![0.0; n], vec![f32::INFINITY; n]);
         let mut near = vec![Hit::NONE; n];
-        bvh.nearest_single(&rays, &lo, &hi, &mut near);
+        let mut at = vec![0; n];
+        bvh.nearest_single(&rays, &lo, &hi, &mut near, &mut at);
+        for (h, &a) in near.iter().zip(&at) {
+            // The position is that of the hit triangle's leaf record.
+            assert_eq!(h.is_hit(), a != u32::MAX);
+            if h.is_hit() {
+                assert_eq!(bvh.tris[a as usize].index, h.triangle);
+            }
+        }
         let mut any = vec![false; n];
         let cut = vec![0.5f32; n];
         bvh.any_hit_single(&rays, &lo, &cut, &mut any);
@@ -330,7 +341,7 @@ mod tests {
 
     crate::simd_dispatch! {
         fn children_dispatch(n: &WideNode, ray: &Ray) -> (u32, [f32; WIDTH]) {
-            children(n, &BoxRay::new(ray), 0.0, f32::INFINITY)
+            children(n, &SlabRay::new(ray.origin.to_array(), ray.dir.to_array()), 0.0, f32::INFINITY)
         }
     }
 

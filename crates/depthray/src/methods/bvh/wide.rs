@@ -123,7 +123,10 @@ impl Bvh {
         }
         drop(bin_nodes);
         nodes.shrink_to_fit();
-        let tris: Vec<LeafTri> = order
+        let nodes = huge_copy(nodes);
+        let mut tris: Vec<LeafTri> = Vec::with_capacity(order.len());
+        advise_huge_pages(&tris);
+        order
             .par_iter()
             .map(|&i| {
                 let c = mesh.corners(i as usize);
@@ -133,7 +136,7 @@ impl Bvh {
                 }
                 LeafTri { p: q, index: i }
             })
-            .collect();
+            .collect_into_vec(&mut tris);
         Bvh {
             nodes,
             tris,
@@ -175,6 +178,38 @@ impl Bvh {
     pub fn wide_depth(&self) -> usize {
         self.wide_depth
     }
+}
+
+/// Asks the kernel to back the (untouched) capacity of `v` with huge pages where it can
+/// (Linux, transparent huge pages in `madvise` mode, as Embree does for its BVH). Incoherent
+/// rays on a big mesh touch a new 4 KiB page at almost every node and leaf: with small pages
+/// most of those are TLB misses.
+fn advise_huge_pages<T>(v: &Vec<T>) {
+    const HUGE: usize = 2 << 20;
+    let bytes = v.capacity() * std::mem::size_of::<T>();
+    if bytes < 2 * HUGE {
+        return;
+    }
+    #[cfg(target_os = "linux")]
+    {
+        let start = v.as_ptr() as usize;
+        let lo = start.div_ceil(HUGE) * HUGE;
+        let hi = (start + bytes) / HUGE * HUGE;
+        if hi > lo {
+            // SAFETY: the range lies inside the allocation of `v`; the advice changes no
+            // contents, only how pages are backed.
+            unsafe { libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE) };
+        }
+    }
+}
+
+/// `v` moved into a fresh allocation advised for huge pages ([`advise_huge_pages`]) before it
+/// is written.
+fn huge_copy<T: Copy>(v: Vec<T>) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len());
+    advise_huge_pages(&out);
+    out.extend_from_slice(&v);
+    out
 }
 
 fn set_lane(n: &mut WideNode, lane: usize, b: &BinNode) {
