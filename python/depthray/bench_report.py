@@ -51,6 +51,10 @@ def machine_extras() -> Dict[str, object]:
 RESULTS_JSON = Path("benches") / "results.json"
 #: The retrieval benchmark's results (``benches/retrieval.py --json``), shown when present.
 RETRIEVAL_JSON = Path("benches") / "retrieval.json"
+#: The other benchmarks whose results the page shows when present (``--json`` of
+#: ``benches/cast_rays.py`` and of ``benches/instances.py``).
+CAST_RAYS_JSON = Path("benches") / "cast_rays.json"
+INSTANCES_JSON = Path("benches") / "instances.json"
 PLOT_PNG = Path("benches") / "bench.png"
 
 #: The harness's jobs (name, view preset, image size, projection), in the page's order.
@@ -330,8 +334,44 @@ def instances_section(doc: dict) -> List[str]:
     return L
 
 
+def cast_rays_section(doc: dict) -> List[str]:
+    """The "cast_rays" section of ``benches/cast_rays.py --json``'s results: rays per second of
+    ``Scene.cast_rays`` and Open3D's ``RaycastingScene.cast_rays`` on the same rays, per mesh
+    and thread count, and a camera's rays through ``cast_rays`` against the packet renderer."""
+    la0, la1 = doc.get("load_avg_start"), doc.get("load_avg_end")
+    load = (f" Load average (1, 5, 15 min) {', '.join(map(str, la0))} at the start and "
+            f"{', '.join(map(str, la1))} at the end, on {doc.get('cores')} cores."
+            if la0 and la1 else "")
+    rows = doc["results"]
+    size = rows[0]["size"] if rows else 0
+    L = ["## cast_rays", "",
+         f"`{doc['command']}`, run {doc['date']}.{load} Incoherent rays: origins on a sphere "
+         "of twice the bounding radius, targets uniform in the bounding box; camera rays: the "
+         f"`front` view's {size}² pixels. Each mesh and thread count in a fresh process, the "
+         "runners alternating, median of the rounds; hits checked against Open3D's and the "
+         "camera's rays against its rendered image bit for bit. *× Open3D* is depthray's "
+         "rays/s over Open3D's (above 1: depthray is faster).", "",
+         "| mesh | threads | incoherent Mrays/s | Open3D Mrays/s | × Open3D | camera Mrays/s "
+         "| packet render Mrays/s | Open3D camera Mrays/s | × Open3D camera |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+
+    def rate(n, t):
+        return f"{n / t / 1e6:.2f}" if t else "–"
+
+    for r in rows:
+        inc, cam = r["incoherent_s"], r["camera_s"]
+        n, m = r["rays"], r["size"] ** 2
+        o3, o3c = inc.get("open3d"), cam.get("open3d")
+        L.append(f"| {r['mesh']} | {r['threads']} | {rate(n, inc['depthray'])} | {rate(n, o3)} | "
+                 + (f"{o3 / inc['depthray']:.2f}" if o3 else "–")
+                 + f" | {rate(m, cam['depthray'])} | {rate(m, cam['packet'])} | {rate(m, o3c)} | "
+                 + (f"{o3c / cam['depthray']:.2f}" if o3c else "–") + " |")
+    return L + [""]
+
+
 def page(report: dict, plot_rel: Optional[str], json_rel: str,
-         retrieval: Optional[dict] = None) -> str:
+         retrieval: Optional[dict] = None, cast_rays: Optional[dict] = None,
+         instances: Optional[dict] = None) -> str:
     """The Markdown of the benchmark page for ``report``."""
     m, run = report["machine"], report.get("run", {})
     results = report["results"]
@@ -435,6 +475,10 @@ def page(report: dict, plot_rel: Optional[str], json_rel: str,
         for r in report["memory"]:
             L.append(f"| {r['mesh']} | {r['runner']} | {r['peak_mb']:.1f} | {r['increment_mb']:.1f} |")
         L.append("")
+    if cast_rays is not None:
+        L += cast_rays_section(cast_rays)
+    if instances is not None:
+        L += instances_section(instances)
     if retrieval is not None:
         L += _retrieval_section(retrieval)
     L += ["## Other benchmarks", "",
@@ -464,9 +508,9 @@ def write_page(report: dict, page_path: Path) -> List[Path]:
         plot_rel = PLOT_PNG.as_posix()
         written.append(base / PLOT_PNG)
     tmp = page_path.with_name(page_path.name + ".tmp")
-    retrieval_path = base / RETRIEVAL_JSON
-    retrieval = json.loads(retrieval_path.read_text()) if retrieval_path.is_file() else None
-    tmp.write_text(page(report, plot_rel, RESULTS_JSON.as_posix(), retrieval))
+    docs = [json.loads((base / p).read_text()) if (base / p).is_file() else None
+            for p in (RETRIEVAL_JSON, CAST_RAYS_JSON, INSTANCES_JSON)]
+    tmp.write_text(page(report, plot_rel, RESULTS_JSON.as_posix(), *docs))
     os.replace(tmp, page_path)
     written.append(page_path)
     return written

@@ -1,21 +1,29 @@
 //! Single-ray traversal of the wide BVH, for rays with no coherence (any origins and
 //! directions): nearest hit within an interval, any hit (occlusion), and every hit (counting).
 //!
-//! One ray descends alone: the slab test of all [`WIDTH`] children of a node at once (pbrt's
-//! robust `IntersectP`, far distances and the best hit scaled by [`BOX_SLACK`], NaN slab
-//! distances counting as inside, as in [`super::packet::Packet::ray_box`]), children pushed
-//! farthest first, and the shared watertight test [`PreparedRay::intersect`] in the leaves
-//! under the shared tie rule. So the nearest hit of a ray is `naive`'s bit for bit.
+//! One ray descends alone, as Embree's single-ray kernels do: the slab test of all [`WIDTH`]
+//! children of a node at once ([`crate::simd::ray_boxes8`]: pbrt's robust `IntersectP`, far
+//! distances and the best hit scaled by [`BOX_SLACK`], NaN slab distances counting as inside,
+//! as in [`super::packet::Packet::ray_box`]), the ray going on into its nearest hit child and
+//! the other hit children pushed farthest first, and in the leaves the shared watertight test
+//! four triangles at a time ([`PreparedRay::intersect_lanes`], the f64 fallback through
+//! [`PreparedRay::intersect`]) under the shared tie rule. So the nearest hit of a ray is
+//! `naive`'s bit for bit.
+//!
+//! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step);
+//! the tree's arrays are backed by huge pages where the system allows (see
+//! `wide::advise_huge_pages`). Dead ends: leaves of at most 2 triangles without the SAH
+//! (`MIN_LEAF = 2`) visited more nodes for fewer triangles, no faster, with 30 % more memory.
 
 // Lane loops index fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
 #![allow(clippy::needless_range_loop)]
 
-use super::packet::{fmax, fmin, slab, BOX_SLACK};
+use super::packet::BOX_SLACK;
 use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::Ray;
 use crate::intersect::{Hit, PreparedRay};
-use crate::simd::prefetch;
+use crate::simd::{prefetch, ray_boxes8, SlabRay};
 
 /// What a traversal looks for.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -27,125 +35,184 @@ enum Want {
 
 /// The slab test of `ray` against every child of `n`: the mask of children whose box the ray
 /// enters within `[0, limit]` (and leaves at or after `t_lo`), and their entry distances.
+///
+/// Branch-free over the lanes ([`crate::simd::ray_boxes8`]): the near and far planes are
+/// picked once per axis from the sign of the inverse direction (rounding is monotone, so this
+/// is the min and max of the two slab distances), and a NaN slab distance (`0 * inf`: the ray
+/// lies in a slab plane) loses every comparison, so it never narrows the interval (counts as
+/// inside). Empty lanes (`+inf`, `-inf`) enter at `+inf` and leave at `-inf`: never hit. Dead
+/// end: the NaN test written as `if t0.is_nan() | t1.is_nan()` with min/max selects compiled
+/// to scalar code with two branches per lane and axis, three times slower on incoherent rays.
 #[inline(always)]
-fn children(
-    n: &WideNode,
-    o: &[f32; 3],
-    inv: &[f32; 3],
-    t_lo: f32,
-    limit: f32,
-) -> (u32, [f32; WIDTH]) {
-    let mut tn = [0.0f32; WIDTH];
-    let mut tf = [f32::INFINITY; WIDTH];
-    for a in 0..3 {
-        for c in 0..WIDTH {
-            // Selects (`fmin`, `fmax`), not `f32::min`/`max`: with those, the AVX-512 build
-            // entered every child (entry distances all 0), a traversal as slow as `naive`.
-            let (near, far) = slab(n.lo[a][c], n.hi[a][c], o[a], inv[a]);
-            tn[c] = fmax(tn[c], near);
-            tf[c] = fmin(tf[c], far);
-        }
-    }
-    let mut mask = 0u32;
-    for c in 0..WIDTH {
-        let far = tf[c] * BOX_SLACK;
-        let hit = (n.child[c] != 0) & (tn[c] <= far) & (tn[c] <= limit) & (far >= t_lo);
-        mask |= (hit as u32) << c;
-    }
-    (mask, tn)
+fn children(n: &WideNode, r: &SlabRay, t_lo: f32, limit: f32) -> (u32, [f32; WIDTH]) {
+    ray_boxes8(&n.lo, &n.hi, r, t_lo, limit, BOX_SLACK)
+}
+
+/// Triangles per leaf-test kernel call ([`PreparedRay::intersect_lanes`]): most leaves hold
+/// at most four.
+const LEAF_LANES: usize = 4;
+
+/// What [`Bvh::nearest_single_counted`] counts, summed over its rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SingleStats {
+    /// Inner nodes whose children were tested.
+    pub nodes: u64,
+    /// Leaves entered.
+    pub leaves: u64,
+    /// Ray–triangle tests.
+    pub triangles: u64,
 }
 
 /// The traversal. Hits count when `t_lo <= t <= t_hi` (and `t > 0`, as the shared test
-/// requires). `Nearest` returns the nearest such hit; `Any` stops at the first; `All` counts
-/// every triangle hit, returned in `Hit::t` as the count.
+/// requires). `Nearest` returns the nearest such hit and its position in [`Bvh::tris`]; `Any`
+/// stops at the first; `All` counts every triangle hit, returned as the count.
+///
+/// The ray descends into its nearest hit child directly; only the other hit children go on
+/// the stack (farthest first), so a node with one hit child costs no stack traffic.
 #[inline(always)]
-fn traverse(
+fn traverse<const STATS: bool>(
     bvh: &Bvh,
     ray: &Ray,
     t_lo: f32,
     t_hi: f32,
     want: Want,
     stack: &mut Vec<(u32, f32)>,
+    st: &mut SingleStats,
 ) -> (Hit, u32) {
     let mut best = Hit::NONE;
     let mut count = 0u32;
+    let mut at = u32::MAX;
     if bvh.nodes.is_empty() {
         return (best, 0);
     }
     let pr = PreparedRay::new(ray);
-    let o = ray.origin.to_array();
-    let d = ray.dir.to_array();
-    let inv = d.map(|x| 1.0 / x);
+    let br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
     let mut limit = t_hi;
     stack.clear();
-    stack.push((0, 0.0));
-    while let Some((code, t_near)) = stack.pop() {
-        if t_near > limit * BOX_SLACK {
-            continue;
-        }
+    let mut code = 0u32;
+    'walk: loop {
         if let Some((first, n)) = leaf_of(code) {
-            for tri in &bvh.tris[first..first + n] {
-                let p = &tri.p;
-                let c = |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                let Some(t) = pr.intersect(c(0), c(1), c(2)) else {
-                    continue;
-                };
-                if t < t_lo || t > t_hi {
-                    continue;
-                }
-                match want {
-                    Want::Nearest => {
-                        best.update(t, tri.index);
+            if STATS {
+                st.leaves += 1;
+                st.triangles += n as u64;
+            }
+            let tris = &bvh.tris[first..first + n];
+            for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
+                let last = block.len() - 1;
+                let (t4, zero) = pr
+                    .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
+                for (l, tri) in block.iter().enumerate() {
+                    let t = if zero >> l & 1 != 0 {
+                        let p = &tri.p;
+                        let c =
+                            |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+                        match pr.intersect(c(0), c(1), c(2)) {
+                            Some(t) => t,
+                            None => continue,
+                        }
+                    } else if t4[l] < f32::INFINITY {
+                        t4[l]
+                    } else {
+                        continue;
+                    };
+                    if t < t_lo || t > t_hi {
+                        continue;
                     }
-                    Want::Any => {
-                        return (
-                            Hit {
-                                t,
-                                triangle: tri.index,
-                            },
-                            1,
-                        )
+                    match want {
+                        Want::Nearest => {
+                            if best.update(t, tri.index) {
+                                at = (first + b * LEAF_LANES + l) as u32;
+                            }
+                        }
+                        Want::Any => {
+                            return (
+                                Hit {
+                                    t,
+                                    triangle: tri.index,
+                                },
+                                1,
+                            )
+                        }
+                        Want::All => count += 1,
                     }
-                    Want::All => count += 1,
                 }
             }
             if want == Want::Nearest {
                 limit = best.t.min(t_hi);
             }
-            continue;
-        }
-        let node = &bvh.nodes[code as usize];
-        let (mut mask, tn) = children(node, &o, &inv, t_lo, limit * BOX_SLACK);
-        // Nearest-first: push the hit children farthest first.
-        let mut order = [(0.0f32, 0u32); WIDTH];
-        let mut k = 0;
-        while mask != 0 {
-            let lane = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            let child = node.child[lane];
-            match leaf_of(child) {
-                Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
-                None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
+        } else {
+            if STATS {
+                st.nodes += 1;
             }
-            let mut j = k;
-            while j > 0 && order[j - 1].0 < tn[lane] {
-                order[j] = order[j - 1];
-                j -= 1;
+            let node = &bvh.nodes[code as usize];
+            let (mut mask, tn) = children(node, &br, t_lo, limit * BOX_SLACK);
+            if mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    code = node.child[lane];
+                    continue 'walk;
+                }
+                // Two or more: sort by entry distance, push all but the nearest farthest
+                // first, descend into the nearest.
+                let mut order = [(0.0f32, 0u32); WIDTH];
+                order[0] = (tn[lane], node.child[lane]);
+                let mut k = 1;
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let child = node.child[lane];
+                    match leaf_of(child) {
+                        Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
+                        None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
+                    }
+                    let mut j = k;
+                    while j > 0 && order[j - 1].0 < tn[lane] {
+                        order[j] = order[j - 1];
+                        j -= 1;
+                    }
+                    order[j] = (tn[lane], child);
+                    k += 1;
+                }
+                stack.extend(order[..k - 1].iter().map(|&(t, child)| (child, t)));
+                code = order[k - 1].1;
+                continue 'walk;
             }
-            order[j] = (tn[lane], child);
-            k += 1;
         }
-        stack.extend(order[..k].iter().map(|&(t, child)| (child, t)));
+        // Next: the nearest deferred child that may still hold a nearer hit.
+        loop {
+            match stack.pop() {
+                None => break 'walk,
+                Some((c, t_near)) => {
+                    if t_near <= limit * BOX_SLACK {
+                        code = c;
+                        continue 'walk;
+                    }
+                }
+            }
+        }
     }
-    (best, count)
+    (best, if want == Want::All { count } else { at })
 }
 
 crate::simd_dispatch! {
-    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> () {
+    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
         let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack).0;
+            (out[i], at[i]) = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st);
         }
+    }
+}
+
+crate::simd_dispatch! {
+    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> SingleStats {
+        let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
+        for i in 0..rays.len() {
+            out[i] = traverse::<true>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
+        }
+        st
     }
 }
 
@@ -153,7 +220,8 @@ crate::simd_dispatch! {
     fn any_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
         let mut stack = Vec::with_capacity(256);
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack).0.is_hit();
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack, &mut st).0.is_hit();
         }
     }
 }
@@ -162,7 +230,8 @@ crate::simd_dispatch! {
     fn all_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut [u32]) -> () {
         let mut stack = Vec::with_capacity(256);
         for i in 0..rays.len() {
-            out[i] = traverse(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack).1;
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack, &mut st).1;
         }
     }
 }
@@ -170,10 +239,32 @@ crate::simd_dispatch! {
 impl Bvh {
     /// The nearest hit of each ray with `t_lo[i] <= t <= t_hi[i]` (`t` the ray parameter, `dir`
     /// not normalised; the shared test and tie rule: `naive`'s hit bit for bit), one ray at a
-    /// time on the calling thread. All slices have one entry per ray.
-    pub fn nearest_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) {
+    /// time on the calling thread, and in `at` the hit's position in [`Bvh::tris`] (whose
+    /// corners the traversal has just read; `u32::MAX` for a miss). All slices have one entry
+    /// per ray.
+    pub fn nearest_single(
+        &self,
+        rays: &[Ray],
+        t_lo: &[f32],
+        t_hi: &[f32],
+        out: &mut [Hit],
+        at: &mut [u32],
+    ) {
+        let n = rays.len();
+        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n && at.len() == n);
+        nearest_dispatch(self, rays, t_lo, t_hi, out, at)
+    }
+
+    /// [`Bvh::nearest_single`], counting the nodes, leaves and triangles it visits.
+    pub fn nearest_single_counted(
+        &self,
+        rays: &[Ray],
+        t_lo: &[f32],
+        t_hi: &[f32],
+        out: &mut [Hit],
+    ) -> SingleStats {
         assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        nearest_dispatch(self, rays, t_lo, t_hi, out)
+        nearest_counted_dispatch(self, rays, t_lo, t_hi, out)
     }
 
     /// Whether each ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at the first hit).
@@ -215,7 +306,15 @@ mod tests {
         let n = rays.len();
         let (lo, hi) = (vec![0.0; n], vec![f32::INFINITY; n]);
         let mut near = vec![Hit::NONE; n];
-        bvh.nearest_single(&rays, &lo, &hi, &mut near);
+        let mut at = vec![0; n];
+        bvh.nearest_single(&rays, &lo, &hi, &mut near, &mut at);
+        for (h, &a) in near.iter().zip(&at) {
+            // The position is that of the hit triangle's leaf record.
+            assert_eq!(h.is_hit(), a != u32::MAX);
+            if h.is_hit() {
+                assert_eq!(bvh.tris[a as usize].index, h.triangle);
+            }
+        }
         let mut any = vec![false; n];
         let cut = vec![0.5f32; n];
         bvh.any_hit_single(&rays, &lo, &cut, &mut any);
@@ -242,8 +341,7 @@ mod tests {
 
     crate::simd_dispatch! {
         fn children_dispatch(n: &WideNode, ray: &Ray) -> (u32, [f32; WIDTH]) {
-            let inv = ray.dir.to_array().map(|x| 1.0 / x);
-            children(n, &ray.origin.to_array(), &inv, 0.0, f32::INFINITY)
+            children(n, &SlabRay::new(ray.origin.to_array(), ray.dir.to_array()), 0.0, f32::INFINITY)
         }
     }
 
