@@ -79,3 +79,26 @@ def test_render_many_refuses_bad_input():
         scene.render_many([a, "front"])
     with pytest.raises(ValueError, match="depth"):
         scene.render_many([a], depth="nope")
+
+
+def test_render_to_dir_renders_groups_of_views_as_it_renders_each_alone(tmp_path):
+    """Without surface outputs a job renders its views in groups (render_many); with them one
+    by one: the depth files are the same bits either way, for a dense mesh where raster shares
+    its pass between views and for the bundled Spot."""
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=5)  # 20,480 triangles on ~100 pixel centres
+    dense = depthray.Mesh(np.asarray(ball.vertices, np.float32), np.asarray(ball.faces, np.uint32))
+    spot = depthray.load_mesh(depthray.example_mesh_path())
+    for name, mesh in [("spot", spot), ("ico", dense)]:
+        for method in ["raster", "bvh", "auto"]:
+            a, b = tmp_path / f"{name}-{method}-a", tmp_path / f"{name}-{method}-b"
+            depthray.render_to_dir(mesh, a, views="fibonacci:12", size=16, method=method,
+                                   formats="npy", stack=True)
+            depthray.render_to_dir(mesh, b, views="fibonacci:12", size=16, method=method,
+                                   formats="npy,normal")
+            stack = np.load(a / "depth.npy")
+            for i in range(12):
+                one = np.load(b / f"view_{i:03d}.npy")
+                assert one.tobytes() == np.load(a / f"view_{i:03d}.npy").tobytes()
+                assert one.tobytes() == stack[i].tobytes()

@@ -41,6 +41,9 @@ pub const STACK_FILE: &str = "depth.npy";
 /// File name of the per-directory camera records.
 pub const CAMERAS_FILE: &str = "cameras.json";
 
+/// Bytes of views a job renders in one [`InstancedScene::render_many`] call.
+const MANY_VIEWS_BYTES: usize = 16 << 20;
+
 /// The vertical field of view of fitted perspective views, in degrees, unless a job says
 /// otherwise: the one default every front end (CLI, Python API, batch) takes from here.
 pub const DEFAULT_FOV_Y_DEGREES: f64 = 40.0;
@@ -367,45 +370,67 @@ fn render_views(
     let (mut stats, mut render_s, mut write_s) = (Stats::default(), 0.0, 0.0);
     let mut records = Vec::with_capacity(cameras.len());
     let mut images: Vec<DepthImage> = Vec::new();
-    for view in cameras {
+    // Without surface outputs the views render in groups through `render_many` (methods that
+    // share work between views do so), each group's images taking at most MANY_VIEWS_BYTES.
+    let plain = !(want.normal || want.points || want.uv);
+    let per_view = 12 * job.width as usize * job.height as usize; // depth, ids, instance ids
+    let group = if plain {
+        (MANY_VIEWS_BYTES / per_view.max(1)).clamp(1, cameras.len().max(1))
+    } else {
+        1
+    };
+    for chunk in cameras.chunks(group) {
         let t0 = Instant::now();
-        let out = render_full_until(&scene, &view.camera, &opts, &want, cancel)?;
-        render_s += t0.elapsed().as_secs_f64();
-        stats += out.stats;
-        let t1 = Instant::now();
-        written.files.extend(
-            job.formats
-                .iter()
-                .map(|f| out_dir.join(f.file_name(&view.name))),
-        );
-        if job.formats.contains(&OutputFormat::Normal) {
-            written
-                .files
-                .push(out_dir.join(crate::output::view::normal_preview_file_name(&view.name)));
-        }
-        if job.triangle_ids {
-            written
-                .files
-                .push(out_dir.join(crate::output::view::triangle_ids_file_name(&view.name)));
-        }
-        let extras = ViewExtras {
-            surface: Some(&out.surface),
-            instance_id: Some(&out.instance_id),
+        let outs = if chunk.len() == 1 {
+            vec![render_full_until(
+                &scene,
+                &chunk[0].camera,
+                &opts,
+                &want,
+                cancel,
+            )?]
+        } else {
+            let cams: Vec<Camera> = chunk.iter().map(|v| v.camera).collect();
+            scene.render_many_until(&cams, &opts, cancel)?
         };
-        let rec = write_view_with(
-            out_dir,
-            &view.name,
-            &out.image,
-            &view.camera,
-            &job.formats,
-            job.png_scale,
-            job.triangle_ids,
-            &extras,
-        )?;
-        records.push(rec);
-        write_s += t1.elapsed().as_secs_f64();
-        if job.stack {
-            images.push(out.image);
+        render_s += t0.elapsed().as_secs_f64();
+        for (view, out) in chunk.iter().zip(outs) {
+            stats += out.stats;
+            let t1 = Instant::now();
+            written.files.extend(
+                job.formats
+                    .iter()
+                    .map(|f| out_dir.join(f.file_name(&view.name))),
+            );
+            if job.formats.contains(&OutputFormat::Normal) {
+                written
+                    .files
+                    .push(out_dir.join(crate::output::view::normal_preview_file_name(&view.name)));
+            }
+            if job.triangle_ids {
+                written
+                    .files
+                    .push(out_dir.join(crate::output::view::triangle_ids_file_name(&view.name)));
+            }
+            let extras = ViewExtras {
+                surface: Some(&out.surface),
+                instance_id: Some(&out.instance_id),
+            };
+            let rec = write_view_with(
+                out_dir,
+                &view.name,
+                &out.image,
+                &view.camera,
+                &job.formats,
+                job.png_scale,
+                job.triangle_ids,
+                &extras,
+            )?;
+            records.push(rec);
+            write_s += t1.elapsed().as_secs_f64();
+            if job.stack {
+                images.push(out.image);
+            }
         }
     }
     let t1 = Instant::now();
