@@ -395,6 +395,7 @@ fn render_views(
         };
         render_s += t0.elapsed().as_secs_f64();
         for (view, out) in chunk.iter().zip(outs) {
+            cancel.check()?;
             stats += out.stats;
             let t1 = Instant::now();
             written.files.extend(
