@@ -49,11 +49,14 @@ from depthray import Scene, load_mesh, view_cameras
 from depthray.bench_report import JOBS
 
 MESHES = {"bunny": "bun_zipper.ply", "dragon": "dragon_vrip.ply.gz"}
-# (name, preset, size, projection)
-# depthray methods benchmarked when present, with a cap on rays x triangles for the slow ones.
 # Methods also benchmarked through `Scene.render_many` (every view of a job in one call).
 MANY = ["auto", "raster"]
-OURS = [("auto", None), ("bvh", None), ("raster", None), ("enhanced-fast", 1e11), ("enhanced", 1e10)]
+# depthray methods benchmarked when present, with a cap on a job's rays x triangles (every
+# view's pixels times the mesh's triangles) for the slow ones: the paper's method runs where a
+# round takes seconds, not minutes (Bunny 20 x 256² and 100 x 64², Dragon 20 x 256² for
+# enhanced-fast).
+OURS = [("auto", None), ("bvh", None), ("raster", None), ("enhanced-fast", 1.2e12),
+        ("enhanced", 1e11)]
 
 
 # ---- rays -------------------------------------------------------------------------------
@@ -484,12 +487,16 @@ def main(argv: Optional[List[str]] = None) -> int:
             peers, missing = _peers(threads)
             for job in jobs:
                 size = job[2]
+                views = int(job[1].split(":")[1]) if ":" in job[1] else 1
+                work = mesh.num_triangles * size * size * views
                 ours = [_ours(m, threads) for m, cap in OURS if m in depthray.METHODS
-                        and (cap is None or mesh.num_triangles * size * size < cap)]
+                        and (cap is None or work < cap)]
                 ours += [_ours_many(m, threads) for m in MANY]
                 results += run_job(model, mesh, V, F, job, threads, ours + peers, a.repeat, log)
         if not a.no_memory:
-            names = [m for m, cap in OURS if m in depthray.METHODS and (cap is None or mesh.num_triangles * 1024**2 < cap)]
+            # The probe renders one 1024² view.
+            names = [m for m, cap in OURS if m in depthray.METHODS
+                     and (cap is None or mesh.num_triangles * 1024**2 < cap / 4)]
             names += [p.name for p in _peers(1)[0]]
             for name in names:
                 p = subprocess.run([sys.executable, "-m", "depthray.bench", "--memory-probe", name, str(path),
