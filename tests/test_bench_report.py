@@ -83,3 +83,29 @@ def test_page_shows_the_retrieval_results_when_present(report, tmp_path):
     assert "## Shape retrieval" in text and "100 models of subset" in text
     row = next(ln for ln in text.splitlines() if ln.startswith("| `bof` |"))
     assert row == "| `bof` | 0.750 | 0.750 | 0.750 | 0.750 | 0.750 | 0.750 | 10.0 | 5.0 | 2.5 |"
+
+
+def test_page_shows_the_other_benchmarks_sections_when_present(report, tmp_path):
+    """cast_rays, surface outputs: each section appears when its JSON is beside the page and
+    shows the measured numbers and ratios."""
+    from depthray.bench_report import write_page
+
+    (tmp_path / "benches").mkdir(exist_ok=True)
+    outputs = {"command": "python benches/outputs.py", "date": "2026-01-01 00:00", "cores": 2,
+               "python": "3.11", "load_avg_start": [0.1, 0.2, 0.3], "load_avg_end": [0.4, 0.5, 0.6],
+               "rounds": 7,
+               "results": {"spot": {"triangles": 5856, "method": "raster", "size": 512,
+                                    "ms": {"depth": 2.0, "normal+points": 5.0, "all": 6.0},
+                                    "ratio": {"depth": 1.0, "normal+points": 2.5, "all": 3.0}}}}
+    rays = {"command": "python benches/cast_rays.py", "date": "2026-01-01", "cores": 2,
+            "load_avg_start": [1, 1, 1], "load_avg_end": [1, 1, 1],
+            "results": [{"mesh": "bunny", "threads": 1, "rays": 1000000, "size": 512,
+                         "incoherent_s": {"depthray": 0.5, "open3d": 0.25},
+                         "camera_s": {"depthray": 0.1, "packet": 0.05, "open3d": 0.2}}]}
+    (tmp_path / "benches" / "outputs.json").write_text(json.dumps(outputs))
+    (tmp_path / "benches" / "cast_rays.json").write_text(json.dumps(rays))
+    write_page(report, tmp_path / "BENCHMARKS.md")
+    text = (tmp_path / "BENCHMARKS.md").read_text()
+    assert "## Surface outputs" in text and "## cast_rays" in text
+    assert "| spot | 5,856 | `raster` | 2.00 | 5.00 | 2.50 | 6.00 | 3.00 |" in text
+    assert "| bunny | 1 | 2.00 | 4.00 | 0.50 |" in text

@@ -55,6 +55,7 @@ RETRIEVAL_JSON = Path("benches") / "retrieval.json"
 #: ``benches/cast_rays.py`` and of ``benches/instances.py``).
 CAST_RAYS_JSON = Path("benches") / "cast_rays.json"
 INSTANCES_JSON = Path("benches") / "instances.json"
+OUTPUTS_JSON = Path("benches") / "outputs.json"
 PLOT_PNG = Path("benches") / "bench.png"
 
 #: The harness's jobs (name, view preset, image size, projection), in the page's order.
@@ -334,6 +335,28 @@ def instances_section(doc: dict) -> List[str]:
     return L
 
 
+def outputs_section(doc: dict) -> List[str]:
+    """The cost of the surface outputs beside depth, from ``benches/outputs.py``'s results."""
+    la0, la1 = doc["load_avg_start"], doc["load_avg_end"]
+    rows = doc["results"]
+    size = next(iter(rows.values()))["size"] if rows else 0
+    L = ["## Surface outputs", "",
+         f"`{doc['command']}`, run {doc['date']} (load average {', '.join(map(str, la0))} at "
+         f"the start, {', '.join(map(str, la1))} at the end, {doc['cores']} cores): the "
+         f"`front` view at {size}² of one prepared `auto` scene, depth only against "
+         "`outputs=[\"normal\", \"points\"]` and every output (normal, points, uv), alternating, "
+         f"median of {doc['rounds']} rounds; the depth of every output render equals the "
+         "depth-only image bit for bit.", "",
+         "| mesh | triangles | method | depth ms | normal+points ms | × depth | all ms | × depth |",
+         "|---|---:|---|---:|---:|---:|---:|---:|"]
+    for name, r in rows.items():
+        ms, x = r["ms"], r["ratio"]
+        L.append(f"| {name} | {r['triangles']:,} | `{r['method']}` | {ms['depth']:.2f} | "
+                 f"{ms['normal+points']:.2f} | {x['normal+points']:.2f} | {ms['all']:.2f} | "
+                 f"{x['all']:.2f} |")
+    return L + [""]
+
+
 def cast_rays_section(doc: dict) -> List[str]:
     """The "cast_rays" section of ``benches/cast_rays.py --json``'s results: rays per second of
     ``Scene.cast_rays`` and Open3D's ``RaycastingScene.cast_rays`` on the same rays, per mesh
@@ -371,7 +394,7 @@ def cast_rays_section(doc: dict) -> List[str]:
 
 def page(report: dict, plot_rel: Optional[str], json_rel: str,
          retrieval: Optional[dict] = None, cast_rays: Optional[dict] = None,
-         instances: Optional[dict] = None) -> str:
+         instances: Optional[dict] = None, outputs: Optional[dict] = None) -> str:
     """The Markdown of the benchmark page for ``report``."""
     m, run = report["machine"], report.get("run", {})
     results = report["results"]
@@ -479,6 +502,8 @@ def page(report: dict, plot_rel: Optional[str], json_rel: str,
         L += cast_rays_section(cast_rays)
     if instances is not None:
         L += instances_section(instances)
+    if outputs is not None:
+        L += outputs_section(outputs)
     if retrieval is not None:
         L += _retrieval_section(retrieval)
     L += ["## Other benchmarks", "",
@@ -509,7 +534,7 @@ def write_page(report: dict, page_path: Path) -> List[Path]:
         written.append(base / PLOT_PNG)
     tmp = page_path.with_name(page_path.name + ".tmp")
     docs = [json.loads((base / p).read_text()) if (base / p).is_file() else None
-            for p in (RETRIEVAL_JSON, CAST_RAYS_JSON, INSTANCES_JSON)]
+            for p in (RETRIEVAL_JSON, CAST_RAYS_JSON, INSTANCES_JSON, OUTPUTS_JSON)]
     tmp.write_text(page(report, plot_rel, RESULTS_JSON.as_posix(), *docs))
     os.replace(tmp, page_path)
     written.append(page_path)
