@@ -62,7 +62,7 @@ def main() -> int:
             rows.append((label, r.variants[name], wall, cpu, len(r.labels)))
     base_wall = rows[0][2]
     n = rows[0][4]
-    print(f"SHREC'07 subset: {n} models, {args.size}x{args.size} images, {args.views} bof "
+    print(f"{args.data.name}: {n} models, {args.size}x{args.size} images, {args.views} bof "
           f"views, jobs {args.jobs}, {os.cpu_count()} cores")
     head = f"{'pipeline':<34}" + "".join(f"{m:>7}" for m in metrics.METRICS)
     print(head + f"{'wall s':>9}{'cpu s':>8}{'x dbd':>7}{'ms/mesh':>9}")
