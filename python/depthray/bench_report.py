@@ -107,7 +107,7 @@ def _peer_names(results: Sequence[dict]) -> List[str]:
 
 
 def _job_table(job: str, groups, peers: List[str]) -> List[str]:
-    head = ["mesh", "threads", "runner", "build s", "ms/view", "total s", "Mrays/s"]
+    head = ["mesh", "threads", "runner", "build s", "ms/view", "total s", "Mrays/s", "× floor"]
     head += [f"÷ {p}" for p in peers]
     L = ["| " + " | ".join(head) + " |",
          "|" + "|".join(["---"] * 3 + ["---:"] * (len(head) - 3)) + "|"]
@@ -118,7 +118,8 @@ def _job_table(job: str, groups, peers: List[str]) -> List[str]:
         for r in rows:
             cells = [mesh, str(threads), f"`{r['runner']}`" if r["kind"] == "depthray" else r["runner"],
                      f"{r['build_s']:.4f}", _fmt_ms(r["per_view_s"]), f"{r['total_s']:.4f}",
-                     f"{r['mrays_s']:.1f}"]
+                     f"{r['mrays_s']:.1f}",
+                     f"{r['floor_multiple']:.1f}" if r.get("floor_multiple") else ""]
             for p in peers:
                 q = by_peer.get(p)
                 if r["kind"] != "depthray" or q is None:
@@ -423,15 +424,19 @@ def page(report: dict, plot_rel: Optional[str], json_rel: str,
          f"The first command is the one that measured this page. It writes this page, "
          f"`{json_rel}` (every number below, and more columns) and "
          f"`{PLOT_PNG.as_posix()}`. Without `--models`, `--jobs`, `--threads` and `--repeat` it "
-         "runs every job on the Bunny and the Dragon at one thread and at every core, best of 3 "
-         "rounds; the meshes come from `--meshes` (default: `shared/meshes` beside the "
+         "runs every job on the Bunny and the Dragon at one thread and at every core, the median "
+         "of 3 rounds; the meshes come from `--meshes` (default: `shared/meshes` beside the "
          "checkout).", "",
          "## What is measured", "",
          "- Every runner (a depthray method or a peer) prepares the mesh once per job — the "
          "*build*: BVH build, scene commit, cluster order — and renders every view of the job. "
          "*ms/view* is the render time per view, *total* the build plus every view.",
          "- Runners alternate within each round, after a warm-up round, each after a 0.1 s pause; "
-         "each round starts with the next runner; the best round is kept.",
+         "each round starts with the next runner; the median round (by total time) is kept.",
+         "- *× floor*: the time per view over the floor measured in the same rounds — reading the "
+         "mesh's positions and indices once and writing one image (numpy), the least a method "
+         "that passes over the mesh for every view can cost. A BVH traversal reads only what its "
+         "rays reach, so at small images it can go below it.",
          "- The peers get the rays depthray's cameras define (origins and unit directions, made "
          "before the clock starts) and their hit distances are turned into z depth.",
          "- Every image is compared with Embree's (embreex) pixel by pixel, and on sampled rows of "
@@ -462,7 +467,7 @@ def page(report: dict, plot_rel: Optional[str], json_rel: str,
     L.append("| jobs | " + ", ".join(jobs) + " |")
     L.append("| threads | " + ", ".join(str(t) for t in threads) + " |")
     if run.get("repeat") is not None:
-        L.append(f"| rounds | best of {run['repeat']}, after a warm-up round |")
+        L.append(f"| rounds | median of {run['repeat']}, after a warm-up round |")
     if report.get("missing_peers"):
         L.append("| peers not installed | " + "; ".join(report["missing_peers"]) + " |")
     L.append("")
