@@ -221,6 +221,22 @@ def test_bvh_shares_geometry_and_renders_every_output_like_the_merged_mesh(spot)
     np.testing.assert_array_equal(scene.mesh.vertices, merged.vertices)
 
 
+def test_render_to_dir_of_a_shared_scene_fits_views_to_its_instances(spot, tmp_path):
+    """A job over instances that share geometry (bvh) fits its views to the instances'
+    bounding sphere without merging them: the cameras frame the whole scene (within rounding
+    of the merged mesh's fit) and every image equals the merged mesh's, rendered by naive
+    through the cameras the job wrote."""
+    items = [(spot, moved(1.5 * k, 0.1 * k, -0.4 * k, 1.0 + 0.2 * k, 0.5 * k)) for k in range(4)]
+    out = tmp_path / "shared"
+    depthray.render_to_dir(items, out, views="cube", size=32, method="bvh", formats="npy")
+    merged = depthray.as_mesh(depthray.Scene(items, "naive"))
+    oracle = depthray.Scene(merged, "naive")
+    fitted = depthray.view_cameras(merged, "cube", size=32)
+    for (name, cam), (_, want) in zip(depthray.load_cameras(out / "cameras.json"), fitted):
+        assert np.allclose(cam.world_from_camera, want.world_from_camera, rtol=1e-6, atol=1e-6)
+        np.testing.assert_array_equal(np.load(out / f"{name}.npy"), oracle.render(cam))
+
+
 def test_the_benchmark_section_on_instances_shows_every_case():
     from depthray.bench_report import instances_section
 

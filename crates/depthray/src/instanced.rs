@@ -174,6 +174,15 @@ impl InstancedScene {
         }
     }
 
+    /// The bounding sphere views are fitted to: the merged mesh's where the scene renders it,
+    /// else the instances' (computed without merging, see [`Instances::world_bounding_sphere`]).
+    pub fn world_bounding_sphere(&self) -> Option<crate::mesh::BoundingSphere> {
+        match &self.traced {
+            Traced::Merged { scene, .. } => scene.mesh().world_bounding_sphere(),
+            Traced::Shared(bvh) => bvh.instances().world_bounding_sphere(),
+        }
+    }
+
     /// Ray queries on the scene (see [`crate::query`]); a shared scene merges its instances on
     /// first use.
     pub fn ray_query(&self) -> Result<&RayQuery> {

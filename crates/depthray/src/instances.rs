@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::geom::DVec3;
-use crate::mesh::Mesh;
+use crate::mesh::{BoundingSphere, Mesh};
 
 /// Most triangles a scene may hold: triangle ids are `i32` in images.
 pub const MAX_SCENE_TRIANGLES: usize = i32::MAX as usize;
@@ -225,6 +225,50 @@ impl Instances {
 
     pub fn num_triangles(&self) -> usize {
         self.items.iter().map(|i| i.mesh.num_triangles()).sum()
+    }
+
+    /// The bounding sphere of the instances' triangles in world space, as
+    /// [`Mesh::bounding_sphere`] defines one (the bounding box's centre, the largest distance
+    /// from it to a corner), computed in f64 without merging; `None` without triangles. It may
+    /// differ in the last bits from the merged mesh's, which is measured on the merged
+    /// positions rounded into their frame.
+    pub fn world_bounding_sphere(&self) -> Option<BoundingSphere> {
+        use rayon::prelude::*;
+        let each = |it: &Instance, f: &mut dyn FnMut(DVec3)| {
+            let world = it.mesh.world_positions();
+            for t in it.mesh.triangles() {
+                for &k in t {
+                    f(it.world_from_mesh.apply(world.get(k as usize)));
+                }
+            }
+        };
+        let inf = DVec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let (lo, hi) = self
+            .items
+            .par_iter()
+            .map(|it| {
+                let (mut lo, mut hi) = (inf, inf * -1.0);
+                each(it, &mut |p| (lo, hi) = (lo.min(p), hi.max(p)));
+                (lo, hi)
+            })
+            .reduce(|| (inf, inf * -1.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        if !(lo.x <= hi.x) {
+            return None;
+        }
+        let center = (lo + hi) * 0.5;
+        let r2 = self
+            .items
+            .par_iter()
+            .map(|it| {
+                let mut r2: f64 = 0.0;
+                each(it, &mut |p| r2 = r2.max((p - center).dot(p - center)));
+                r2
+            })
+            .reduce(|| 0.0, f64::max);
+        Some(BoundingSphere {
+            center,
+            radius: r2.sqrt(),
+        })
     }
 
     /// One instance with the identity transform: the merged mesh is that mesh.

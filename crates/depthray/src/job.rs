@@ -23,7 +23,8 @@ use crate::cancel::{with_token, Cancel};
 use crate::error::{Error, Result};
 use crate::image::{DepthImage, DepthKind};
 use crate::instanced::{InstancedScene, SceneRender};
-use crate::instances::{InstanceMap, Instances};
+use crate::instances::Instances;
+use crate::mesh::BoundingSphere;
 use crate::mesh::Mesh;
 use crate::methods::auto::Plan;
 use crate::methods::{Method, RenderOptions, Rendered};
@@ -182,6 +183,30 @@ impl RenderJob {
     /// The job's views of `mesh`: the explicit ones at the job's size, or the preset's fitted
     /// to the mesh's bounding sphere.
     pub fn views_of(&self, mesh: &Mesh) -> Result<Vec<View>> {
+        if self.cameras.is_some() {
+            return self.views_for(None);
+        }
+        self.views.cameras_up(
+            mesh,
+            self.width,
+            self.height,
+            self.projection,
+            self.fov_y_degrees,
+            self.up,
+        )
+    }
+
+    /// How many views the job renders.
+    pub fn view_count(&self) -> usize {
+        match &self.cameras {
+            Some(explicit) => explicit.views.len(),
+            None => self.views.directions(self.up).len(),
+        }
+    }
+
+    /// The job's views: the explicit ones at the job's size, or the preset's fitted to
+    /// `sphere` (`None`: a scene without triangles, an error for a preset).
+    pub fn views_for(&self, sphere: Option<BoundingSphere>) -> Result<Vec<View>> {
         match &self.cameras {
             Some(explicit) => explicit
                 .views
@@ -193,8 +218,9 @@ impl RenderJob {
                     })
                 })
                 .collect(),
-            None => self.views.cameras_up(
-                mesh,
+            None => self.views.cameras_for_sphere(
+                sphere
+                    .ok_or_else(|| Error::arg("cannot fit a camera to a mesh with no triangles"))?,
                 self.width,
                 self.height,
                 self.projection,
@@ -285,10 +311,16 @@ pub fn render_instances_to_dir_until(
 ) -> Result<JobSummary> {
     // Every argument is checked before anything is written.
     job.validate()?;
-    let merged = instances.merged()?;
-    let mesh = merged.0.clone();
-    let cameras = job.views_of(&mesh)?;
     let (w, h) = (job.width, job.height);
+    let plan = Plan {
+        views: job.view_count(),
+        width: w,
+        height: h,
+    };
+    // The scene first: a scene whose instances share geometry is never merged (its views are
+    // fitted to the instances' bounding sphere).
+    let scene = InstancedScene::new(instances, job.method, plan)?;
+    let cameras = job.views_for(scene.world_bounding_sphere())?;
     crate::memory::reserve(
         &format!("a {w}x{h} view"),
         crate::memory::render_bytes(w, h),
@@ -304,14 +336,7 @@ pub fn render_instances_to_dir_until(
         files: Vec::new(),
     };
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
-    let result = render_views(
-        (instances, merged),
-        out_dir,
-        job,
-        &cameras,
-        cancel,
-        &mut written,
-    );
+    let result = render_views(&scene, out_dir, job, &cameras, cancel, &mut written);
     if result.is_err() {
         written.remove();
     }
@@ -340,7 +365,7 @@ impl Written<'_> {
 }
 
 fn render_views(
-    (instances, merged): (Instances, (Arc<Mesh>, InstanceMap)),
+    scene: &InstancedScene,
     out_dir: &Path,
     job: &RenderJob,
     cameras: &[crate::views::View],
@@ -354,12 +379,6 @@ fn render_views(
         }
         _ => {}
     }
-    let plan = Plan {
-        views: cameras.len(),
-        width: job.width,
-        height: job.height,
-    };
-    let scene = InstancedScene::with_merged(instances, merged, job.method, plan)?;
     let want = OutputFormat::needs_all(&job.formats);
     cancel.check()?;
     let opts = RenderOptions {

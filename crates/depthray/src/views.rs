@@ -16,7 +16,7 @@
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::geom::DVec3;
-use crate::mesh::Mesh;
+use crate::mesh::{BoundingSphere, Mesh};
 
 /// Digits of a view number among `count` views: at least 3, and enough for `count - 1`, so
 /// that `view_1000` sorts after `view_0999`.
@@ -270,6 +270,19 @@ impl ViewPreset {
         let sphere = mesh
             .world_bounding_sphere()
             .ok_or_else(|| Error::arg("cannot fit a camera to a mesh with no triangles"))?;
+        self.cameras_for_sphere(sphere, width, height, projection, fov_y_degrees, up_axis)
+    }
+
+    /// The preset's cameras fitted to a bounding sphere (see [`ViewPreset::cameras_up`]).
+    pub fn cameras_for_sphere(
+        &self,
+        sphere: BoundingSphere,
+        width: u32,
+        height: u32,
+        projection: Projection,
+        fov_y_degrees: f64,
+        up_axis: UpAxis,
+    ) -> Result<Vec<View>> {
         self.directions(up_axis)
             .into_iter()
             .map(|d| {
