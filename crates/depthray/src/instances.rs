@@ -252,7 +252,7 @@ impl Instances {
                 (lo, hi)
             })
             .reduce(|| (inf, inf * -1.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
-        if !(lo.x <= hi.x) {
+        if lo.x > hi.x || lo.x.is_nan() {
             return None;
         }
         let center = (lo + hi) * 0.5;
