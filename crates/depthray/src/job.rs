@@ -402,7 +402,7 @@ fn render_views(
         let t0 = Instant::now();
         let outs = if chunk.len() == 1 {
             vec![render_full_until(
-                &scene,
+                scene,
                 &chunk[0].camera,
                 &opts,
                 &want,
