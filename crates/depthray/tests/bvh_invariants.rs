@@ -541,3 +541,40 @@ fn scalar_and_simd_paths_give_identical_images() {
     assert_eq!(scalar, best, "scalar and {best_level} images differ");
     eprintln!("scalar and {best_level} digests agree: {best}");
 }
+
+/// Small images of a dense mesh are traced ray by ray (fewer pixels than a hundredth of the
+/// triangles): the same depths and ids as the packet path (taken with statistics on) and as
+/// `naive`, perspective and orthographic, both depth kinds, with a row stride.
+#[test]
+fn small_images_of_dense_meshes_trace_ray_by_ray_exactly() {
+    let mesh = Arc::new(perturbed_icosphere(6, 1.0, 0.05)); // 81,920 triangles
+    let bvh = Scene::new(mesh.clone(), Method::Bvh).unwrap();
+    let naive = Scene::new(mesh.clone(), Method::Naive).unwrap();
+    for projection in [Projection::Perspective, Projection::Orthographic] {
+        for (w, h) in [(16, 16), (24, 9), (1, 1)] {
+            let cams = ViewPreset::Icosahedron
+                .cameras(&mesh, w, h, projection, 40.0)
+                .unwrap();
+            for view in cams.iter().take(4) {
+                for (depth, row_stride) in [(DepthKind::Z, 1), (DepthKind::Distance, 3)] {
+                    let opts = |stats| RenderOptions {
+                        depth,
+                        stats,
+                        row_stride,
+                    };
+                    let single = bvh.render(&view.camera, &opts(false)).unwrap().image;
+                    let packets = bvh.render(&view.camera, &opts(true)).unwrap().image;
+                    let oracle = naive.render(&view.camera, &opts(false)).unwrap().image;
+                    for other in [&packets, &oracle] {
+                        assert_eq!(single.triangle_id, other.triangle_id, "{w}x{h}");
+                        let bits = |d: &DepthImage| -> Vec<u32> {
+                            d.depth.iter().map(|x| x.to_bits()).collect()
+                        };
+                        assert_eq!(bits(&single), bits(other), "{w}x{h} {projection:?}");
+                    }
+                    assert!(single.hit_count() > 0 || w * h == 1);
+                }
+            }
+        }
+    }
+}

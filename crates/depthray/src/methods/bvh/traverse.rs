@@ -356,9 +356,55 @@ crate::simd_dispatch! {
     }
 }
 
+/// Images with fewer pixels than a mesh's triangles over this are traced ray by ray: a packet's
+/// neighbouring pixels are then far apart on the mesh and its rays part ways near the root
+/// (Dragon, one thread: single rays took 0.69x the packets' time at 64², 1.24x at 128²).
+/// Both paths give `naive`'s hits, so the choice never changes an image.
+const TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS: usize = 128;
+
 impl Bvh {
+    /// [`Bvh::render`] ray by ray (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]): rows in
+    /// parallel, each row's rays through the single-ray traversal.
+    fn render_single(&self, camera: &Camera, opts: &RenderOptions) -> DepthImage {
+        let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
+        let w = camera.width as usize;
+        let grid = camera.ray_grid();
+        let stride = opts.row_stride.max(1) as usize;
+        let watch = crate::cancel::Watch::current();
+        image
+            .depth
+            .par_chunks_mut(w)
+            .zip(image.triangle_id.par_chunks_mut(w))
+            .enumerate()
+            .filter(|(v, _)| v % stride == 0)
+            .for_each(|(v, (depth, ids))| {
+                if watch.stop() {
+                    return;
+                }
+                let v = v as u32;
+                let rays: Vec<Ray> = (0..w as u32).map(|u| grid.ray(u, v)).collect();
+                let (lo, hi) = (vec![0.0f32; w], vec![f32::INFINITY; w]);
+                let (mut hits, mut at) = (vec![Hit::NONE; w], vec![0u32; w]);
+                self.nearest_single(&rays, &lo, &hi, &mut hits, &mut at);
+                for (u, hit) in hits.iter().enumerate() {
+                    let u32_ = u as u32;
+                    depth[u] = depth_value(opts.depth, hit, || grid.distance_per_z(u32_, v));
+                    ids[u] = if hit.is_hit() {
+                        hit.triangle as i32
+                    } else {
+                        -1
+                    };
+                }
+            });
+        image
+    }
+
     /// Renders one view (bands of [`PACKET_H`] rows in parallel on the current rayon pool).
     pub(crate) fn render(&self, camera: &Camera, opts: &RenderOptions) -> (DepthImage, Counters) {
+        let pixels = camera.width as usize * camera.height as usize;
+        if !opts.stats && pixels * TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS < self.tris.len() {
+            return (self.render_single(camera, opts), Counters::default());
+        }
         let mut image = DepthImage::empty(camera.width, camera.height, opts.depth);
         let band = camera.width as usize * PACKET_H as usize;
         let grid = camera.ray_grid();
