@@ -542,7 +542,7 @@ fn scalar_and_simd_paths_give_identical_images() {
     eprintln!("scalar and {best_level} digests agree: {best}");
 }
 
-/// Small images of a dense mesh are traced ray by ray (fewer pixels than a hundredth of the
+/// Small images of a dense mesh are traced ray by ray (fewer than one pixel per 128
 /// triangles): the same depths and ids as the packet path (taken with statistics on) and as
 /// `naive`, perspective and orthographic, both depth kinds, with a row stride.
 #[test]
