@@ -23,9 +23,12 @@
 //! mesh at 256², from a few hundred views), by extrapolation.
 //!
 //! `Scene::render_many` renders with the same choice: `raster`'s passes of several views
-//! (dense meshes at low resolution, see [`super::raster`]) make such jobs cheaper per view;
-//! on the benchmark's 100-view jobs at 64² and 128² of the Dragon, `raster` through
-//! `render_many` still takes less time than `bvh` with its build, so the model is unchanged.
+//! (dense meshes at low resolution, see [`super::raster`]) make such jobs cheaper per view.
+//!
+//! The model has no term for `bvh`'s ray-by-ray tracing of small images (fewer than one pixel
+//! per 128 triangles, see [`super::bvh`]), which the fit predates: there `bvh` is faster than
+//! the model says, and on the benchmark's 100 views of the Dragon at 64² it takes less time
+//! than `raster` even with its build, yet `auto` picks `raster`.
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
