@@ -15,7 +15,7 @@ use std::time::Instant;
 use depthray::camera::Ray;
 use depthray::geom::DVec3;
 use depthray::intersect::{Hit, PreparedRay};
-use depthray::methods::bvh::{coherent_order, BlockBvh, Bvh};
+use depthray::methods::bvh::{Bvh, RayOrder};
 use depthray::query::RayQuery;
 use depthray::test_util::hash01;
 
@@ -136,29 +136,21 @@ fn main() {
             bvh.nearest_single(&rays, &lo_t, &hi_t, &mut hits, &mut at);
         });
         println!("traversal     {:7.1} ns/ray", t * 1e9 / n as f64);
-        let blocks = BlockBvh::build(&mesh);
-        let mut hb = vec![Hit::NONE; n];
+        // The rays in `RayOrder::coherent` (as ray queries trace them), the sort timed apart.
+        let (lo_w, hi_w) = (lo.to_array(), hi.to_array());
+        let (t_sort, order) = best_of(3, || RayOrder::coherent(&origins, &dirs, lo_w, hi_w));
+        let by_key: Vec<Ray> = order
+            .positions()
+            .iter()
+            .map(|&i| rays[i as usize])
+            .collect();
+        let mut h1 = vec![Hit::NONE; n];
         let (t, _) = best_of(3, || {
-            blocks.nearest_single(&rays, &lo_t, &hi_t, &mut hb, &mut at);
+            bvh.nearest_single(&by_key, &lo_t, &hi_t, &mut h1, &mut at);
         });
-        assert_eq!(hb, hits, "blocks");
+        assert_eq!(order.unsort(&h1), hits, "coherent order");
         println!(
-            "traversal, leaf blocks {:7.1} ns/ray ({:.1} B/triangle)",
-            t * 1e9 / n as f64,
-            blocks.memory_bytes() as f64 / mesh.num_triangles() as f64
-        );
-        // The rays in `coherent_order`, the sort included in the time.
-        let root = &blocks.nodes[0];
-        let lo_box = [0, 1, 2].map(|a| root.lo[a].iter().copied().fold(f32::INFINITY, f32::min));
-        let hi_box =
-            [0, 1, 2].map(|a| root.hi[a].iter().copied().fold(f32::NEG_INFINITY, f32::max));
-        let (t_sort, order) = best_of(3, || coherent_order(&rays, lo_box, hi_box));
-        let by_key: Vec<Ray> = order.iter().map(|&i| rays[i as usize]).collect();
-        let (t, _) = best_of(3, || {
-            blocks.nearest_single(&by_key, &lo_t, &hi_t, &mut hb, &mut at);
-        });
-        println!(
-            "traversal, leaf blocks, coherent order {:7.1} ns/ray + sort {:.1} ns/ray",
+            "traversal, coherent order {:7.1} ns/ray (+ {:.1} ns/ray to order)",
             t * 1e9 / n as f64,
             t_sort * 1e9 / n as f64
         );

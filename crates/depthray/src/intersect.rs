@@ -256,32 +256,6 @@ impl PreparedRay {
         (t_out, zero)
     }
 
-    /// [`PreparedRay::intersect_lanes`] on a block of `N` triangles stored as structure of
-    /// arrays (`p[corner][axis][lane]`): the ray's axis permutation picks whole rows, so the
-    /// lanes are contiguous and the test runs as one vector operation per step. The same
-    /// operations in the same order, so the same `t` bit for bit; the returned mask flags the
-    /// lanes that need the f64 fallback of [`PreparedRay::intersect`].
-    #[inline(always)]
-    pub fn intersect_block<const N: usize>(&self, p: &[[[f32; N]; 3]; 3]) -> ([f32; N], u32) {
-        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
-        let o = self.origin.to_array();
-        let (ox, oy, oz) = (o[kx], o[ky], o[kz]);
-        let row = |c: usize| (&p[c][kx], &p[c][ky], &p[c][kz]);
-        let ((ax, ay, az), (bx, by, bz), (cx, cy, cz)) = (row(0), row(1), row(2));
-        let mut t_out = [f32::INFINITY; N];
-        let mut zero = [false; N];
-        for l in 0..N {
-            (t_out[l], zero[l]) = self.lane(
-                [ax[l], ay[l], az[l]],
-                [bx[l], by[l], bz[l]],
-                [cx[l], cy[l], cz[l]],
-                [ox, oy, oz],
-            );
-        }
-        let mask = (0..N).fold(0u32, |m, l| m | (zero[l] as u32) << l);
-        (t_out, mask)
-    }
-
     /// The watertight test's arithmetic for one triangle, as [`PreparedRay::intersect`] does it
     /// (the same operations in the same order), written for lane loops: corners and origin
     /// already permuted to `[kx, ky, kz]`. Returns `t` (`+inf` for a miss) and whether an edge
@@ -517,17 +491,8 @@ mod tests {
                     dir: Vec3::new(h(3), h(4), h(5)),
                 })
             };
-            for block in tris
-                .chunks_exact(4)
-                .map(|b| <[[f32; 9]; 4]>::try_from(b).expect("4"))
-            {
+            for block in tris.chunks_exact(4) {
                 let (t, zero) = r.intersect_lanes::<4>(std::array::from_fn(|l| &block[l]));
-                // The same block as structure of arrays gives the same lanes bit for bit.
-                let soa: [[[f32; 4]; 3]; 3] =
-                    std::array::from_fn(|c| std::array::from_fn(|a| block.map(|p| p[3 * c + a])));
-                let (t_soa, zero_soa) = r.intersect_block::<4>(&soa);
-                assert_eq!(zero_soa, zero);
-                assert_eq!(t_soa.map(f32::to_bits), t.map(f32::to_bits));
                 for (l, p) in block.iter().enumerate() {
                     let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
                     let want = r.intersect(c(0), c(1), c(2));

@@ -2,7 +2,6 @@
 //! 4x4 packets of primary rays; exact (the same image as `naive`, bit for bit). Rays with no
 //! coherence go one at a time ([`single`]).
 
-mod blocks;
 mod build;
 mod order;
 mod packet;
@@ -10,9 +9,8 @@ mod single;
 mod traverse;
 mod wide;
 
-pub use blocks::{BlockBvh, TriBlock, BLOCK};
 pub use build::{BinNode, BinaryBvh, BuildStats, BINS, MAX_LEAF, MAX_TRIANGLES};
-pub use order::coherent_order;
+pub use order::RayOrder;
 pub use packet::{LANES, PACKET_H, PACKET_W};
 pub use single::SingleStats;
 pub use traverse::BvhMethod;

@@ -1,17 +1,17 @@
 //! An order of incoherent rays in which neighbours take similar paths through a BVH, so that
-//! tracing them in that order finds its nodes and leaves in cache.
+//! tracing them in that order finds its nodes and leaves in cache (on big meshes single rays
+//! wait on memory far more than they compute).
 //!
 //! Each ray gets a 24-bit key: the Morton code of six coordinates quantised to four bits, the
-//! point where the ray enters the mesh's box and its unit direction (the 5D ray space of
-//! Garanzha and Loop, "Fast Ray Sorting and Breadth-First Packet Traversal for GPU Ray
+//! point where the ray enters a box around the scene and its unit direction (the 5D ray space
+//! of Garanzha and Loop, "Fast Ray Sorting and Breadth-First Packet Traversal for GPU Ray
 //! Tracing", 2010, here with the entry point rather than the origin, so that rays from far
 //! away that cross the same region sort together). Rays that miss the box sort last. The order
 //! is a least-significant-digit radix sort of the keys (stable: equal keys keep their input
-//! order), so it depends on the rays only, never on the thread count.
+//! order), so it depends on the rays only, never on the thread count; it changes only the
+//! order in which rays are traced, never a result.
 
 use rayon::prelude::*;
-
-use crate::camera::Ray;
 
 /// Bits per coordinate of the key.
 const BITS: u32 = 4;
@@ -22,18 +22,57 @@ const MISS: u32 = (1 << (6 * BITS)) - 1;
 /// Bits per radix-sort pass (two passes cover the key).
 const DIGIT: u32 = 12;
 
-/// The positions `0..rays.len()` in an order in which neighbouring rays are close in entry
-/// point (into the box `lo..hi`) and direction.
-pub fn coherent_order(rays: &[Ray], lo: [f32; 3], hi: [f32; 3]) -> Vec<u32> {
-    let keys: Vec<u32> = rays.par_iter().map(|r| key(r, lo, hi)).collect();
-    radix_order(&keys)
+/// A permutation of rays: `positions()[k]` is the ray traced `k`-th.
+pub struct RayOrder {
+    order: Vec<u32>,
+    /// `inverse[order[k]] = k`.
+    inverse: Vec<u32>,
 }
 
-/// The key of one ray (see the module docs); [`MISS`] for a ray that misses the box.
-fn key(r: &Ray, lo: [f32; 3], hi: [f32; 3]) -> u32 {
-    let o = r.origin.to_array();
-    let d = r.dir.to_array();
-    let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
+impl RayOrder {
+    /// The rays `origins[i] + t directions[i]` in an order in which neighbours are close in
+    /// entry point into the box `lo..hi` and in direction (see the module docs).
+    pub fn coherent(
+        origins: &[[f64; 3]],
+        directions: &[[f64; 3]],
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> RayOrder {
+        assert_eq!(origins.len(), directions.len());
+        assert!(origins.len() < u32::MAX as usize);
+        let keys: Vec<u32> = origins
+            .par_iter()
+            .zip(directions.par_iter())
+            .map(|(o, d)| key(*o, *d, lo, hi))
+            .collect();
+        let order = radix_order(&keys);
+        let mut inverse = vec![0u32; order.len()];
+        for (k, &i) in order.iter().enumerate() {
+            inverse[i as usize] = k as u32;
+        }
+        RayOrder { order, inverse }
+    }
+
+    /// The positions of the rays in tracing order.
+    pub fn positions(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Results computed in tracing order (`sorted[k]` for ray `positions()[k]`) in the rays'
+    /// own order.
+    pub fn unsort<T: Copy + Send + Sync>(&self, sorted: &[T]) -> Vec<T> {
+        assert_eq!(sorted.len(), self.inverse.len());
+        self.inverse
+            .par_iter()
+            .map(|&k| sorted[k as usize])
+            .collect()
+    }
+}
+
+/// The key of one ray (see the module docs); [`MISS`] for a ray that misses the box (or has
+/// no direction).
+fn key(o: [f64; 3], d: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> u32 {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for a in 0..3 {
         let inv = 1.0 / d[a];
         let (n, f) = ((lo[a] - o[a]) * inv, (hi[a] - o[a]) * inv);
@@ -41,12 +80,13 @@ fn key(r: &Ray, lo: [f32; 3], hi: [f32; 3]) -> u32 {
         t0 = t0.max(n.min(f));
         t1 = t1.min(n.max(f));
     }
-    if t0 > t1 {
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if t0 > t1 || len == 0.0 || !len.is_finite() {
         return MISS;
     }
-    let cells = (1u32 << BITS) as f32;
-    let q = |x: f32| x.clamp(0.0, cells - 1.0) as u32;
-    let half = 0.5 * cells / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let cells = (1u32 << BITS) as f64;
+    let q = |x: f64| x.clamp(0.0, cells - 1.0) as u32;
+    let half = 0.5 * cells / len;
     let mut c = [0u32; 6];
     for a in 0..3 {
         let side = hi[a] - lo[a];
@@ -120,45 +160,39 @@ fn radix_order(keys: &[u32]) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::Vec3;
     use crate::test_util::hash01;
 
-    /// The order is a permutation, sorted by key, stable among equal keys, and puts rays that
-    /// miss the box last.
+    /// The order is a permutation, sorted by key, stable among equal keys, puts rays that miss
+    /// the box last, and `unsort` puts results back in the rays' order.
     #[test]
     fn order_is_a_stable_sort_by_key() {
-        let h = |k: u64| hash01(k) as f32 * 4.0 - 2.0;
-        let rays: Vec<Ray> = (0..5000u64)
-            .map(|k| Ray {
-                origin: Vec3::new(h(6 * k), h(6 * k + 1), h(6 * k + 2)),
-                dir: Vec3::new(h(6 * k + 3), h(6 * k + 4), h(6 * k + 5)),
-            })
-            .collect();
+        let h = |k: u64| hash01(k) * 4.0 - 2.0;
+        let n = 5000u64;
+        let o: Vec<[f64; 3]> = (0..n).map(|k| [0, 1, 2].map(|a| h(6 * k + a))).collect();
+        let d: Vec<[f64; 3]> = (0..n).map(|k| [3, 4, 5].map(|a| h(6 * k + a))).collect();
         let (lo, hi) = ([-0.5; 3], [0.5; 3]);
-        let order = coherent_order(&rays, lo, hi);
-        let mut seen = vec![false; rays.len()];
-        for &i in &order {
+        let order = RayOrder::coherent(&o, &d, lo, hi);
+        let pos = order.positions();
+        let mut seen = vec![false; o.len()];
+        for &i in pos {
             assert!(!std::mem::replace(&mut seen[i as usize], true));
         }
         assert!(seen.iter().all(|&s| s));
-        let keys: Vec<u32> = order
+        let keys: Vec<u32> = pos
             .iter()
-            .map(|&i| key(&rays[i as usize], lo, hi))
+            .map(|&i| key(o[i as usize], d[i as usize], lo, hi))
             .collect();
-        for (w, k) in order.windows(2).zip(keys.windows(2)) {
+        for (w, k) in pos.windows(2).zip(keys.windows(2)) {
             assert!(k[0] < k[1] || (k[0] == k[1] && w[0] < w[1]));
         }
-        // A ray away from the box misses it; one through its centre does not.
-        let away = Ray {
-            origin: Vec3::new(2.0, 0.0, 0.0),
-            dir: Vec3::new(1.0, 0.0, 0.0),
-        };
-        let through = Ray {
-            origin: Vec3::new(2.0, 0.0, 0.0),
-            dir: Vec3::new(-1.0, 0.0, 0.0),
-        };
-        assert_eq!(key(&away, lo, hi), MISS);
-        assert!(key(&through, lo, hi) < MISS);
+        let sorted: Vec<u32> = pos.iter().map(|&i| i * 3).collect();
+        let back = order.unsort(&sorted);
+        assert!(back.iter().enumerate().all(|(i, &v)| v == 3 * i as u32));
+        // A ray away from the box misses it, as does a ray with no direction; one through its
+        // centre does not.
+        assert_eq!(key([2.0, 0.0, 0.0], [1.0, 0.0, 0.0], lo, hi), MISS);
+        assert_eq!(key([0.0; 3], [0.0; 3], lo, hi), MISS);
+        assert!(key([2.0, 0.0, 0.0], [-1.0, 0.0, 0.0], lo, hi) < MISS);
         assert!(keys.contains(&MISS) && keys.last() == Some(&MISS));
     }
 }

@@ -12,18 +12,19 @@
 //!
 //! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step);
 //! the tree's arrays are backed by huge pages where the system allows (see
-//! `wide::advise_huge_pages`). Dead ends: leaves of at most 2 triangles without the SAH
-//! (`MIN_LEAF = 2`) visited more nodes for fewer triangles, no faster, with 30 % more memory.
+//! `wide::advise_huge_pages`), and ray queries trace them in [`super::RayOrder`]. Dead ends:
+//! leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`) visited more nodes for fewer
+//! triangles, no faster, with 30 % more memory; leaf triangles regrouped as structure-of-arrays
+//! blocks of four (one vector test per block, no gathers) ran a third fewer instructions, no
+//! faster in random order and no faster in coherent order either.
 
 // Lane loops index fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
 #![allow(clippy::needless_range_loop)]
 
-use super::blocks::{BlockBvh, TriBlock, BLOCK};
 use super::packet::BOX_SLACK;
-use super::wide::{leaf_of, Bvh, LeafTri, WideNode, WIDTH};
+use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::Ray;
-use crate::geom::Vec3;
 use crate::intersect::{Hit, PreparedRay};
 use crate::simd::{prefetch, ray_boxes8, SlabRay};
 
@@ -65,121 +66,15 @@ pub struct SingleStats {
     pub triangles: u64,
 }
 
-/// Leaf triangles as a traversal reads them: the records of [`Bvh::tris`] or the blocks of
-/// [`BlockBvh`].
-trait Leaves {
-    /// Calls `f(t, triangle, position)` for each triangle of the leaf of `n` triangles at
-    /// `first` that the ray hits (the shared test: `t > 0`), `position` being where its
-    /// corners are stored; stops, returning true, as soon as `f` returns true.
-    fn hits(
-        &self,
-        pr: &PreparedRay,
-        first: usize,
-        n: usize,
-        f: impl FnMut(f32, u32, u32) -> bool,
-    ) -> bool;
-
-    /// Prefetches the start of the leaf at `first`.
-    fn prefetch(&self, first: usize);
-}
-
-impl Leaves for [LeafTri] {
-    #[inline(always)]
-    fn hits(
-        &self,
-        pr: &PreparedRay,
-        first: usize,
-        n: usize,
-        mut f: impl FnMut(f32, u32, u32) -> bool,
-    ) -> bool {
-        let tris = &self[first..first + n];
-        for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
-            let last = block.len() - 1;
-            let (t4, zero) =
-                pr.intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
-            for (l, tri) in block.iter().enumerate() {
-                let t = if zero >> l & 1 != 0 {
-                    let p = &tri.p;
-                    let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                    match pr.intersect(c(0), c(1), c(2)) {
-                        Some(t) => t,
-                        None => continue,
-                    }
-                } else if t4[l] < f32::INFINITY {
-                    t4[l]
-                } else {
-                    continue;
-                };
-                if f(t, tri.index, (first + b * LEAF_LANES + l) as u32) {
-                    return true;
-                }
-            }
-        }
-        false
-    }
-
-    #[inline(always)]
-    fn prefetch(&self, first: usize) {
-        prefetch(self.as_ptr().wrapping_add(first));
-    }
-}
-
-impl Leaves for [TriBlock] {
-    #[inline(always)]
-    fn hits(
-        &self,
-        pr: &PreparedRay,
-        first: usize,
-        n: usize,
-        mut f: impl FnMut(f32, u32, u32) -> bool,
-    ) -> bool {
-        for k in 0..n.div_ceil(BLOCK) {
-            let b = &self[first + k];
-            let (t4, zero) = pr.intersect_block::<BLOCK>(&b.p);
-            let lanes = (n - k * BLOCK).min(BLOCK);
-            let finite = (0..BLOCK).fold(0u32, |m, l| m | ((t4[l] < f32::INFINITY) as u32) << l);
-            let mut todo = (finite | zero) & ((1 << lanes) - 1);
-            while todo != 0 {
-                let l = todo.trailing_zeros() as usize;
-                todo &= todo - 1;
-                let t = if zero >> l & 1 != 0 {
-                    let [p0, p1, p2] = b.corners(l);
-                    match pr.intersect(p0, p1, p2) {
-                        Some(t) => t,
-                        None => continue,
-                    }
-                } else {
-                    t4[l]
-                };
-                if f(t, b.index[l], ((first + k) * BLOCK + l) as u32) {
-                    return true;
-                }
-            }
-        }
-        false
-    }
-
-    #[inline(always)]
-    fn prefetch(&self, first: usize) {
-        let p = self.as_ptr().wrapping_add(first) as *const u8;
-        prefetch(p);
-        prefetch(p.wrapping_add(64));
-        prefetch(p.wrapping_add(128));
-    }
-}
-
-/// The traversal of `nodes` with leaves in `leaves`. Hits count when `t_lo <= t <= t_hi` (and
-/// `t > 0`, as the shared test requires). `Nearest` returns the nearest such hit and its
-/// position in `leaves`; `Any` stops at the first; `All` counts every triangle hit, returned
-/// as the count.
+/// The traversal. Hits count when `t_lo <= t <= t_hi` (and `t > 0`, as the shared test
+/// requires). `Nearest` returns the nearest such hit and its position in [`Bvh::tris`]; `Any`
+/// stops at the first; `All` counts every triangle hit, returned as the count.
 ///
 /// The ray descends into its nearest hit child directly; only the other hit children go on
 /// the stack (farthest first), so a node with one hit child costs no stack traffic.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn traverse<const STATS: bool, L: Leaves + ?Sized>(
-    nodes: &[WideNode],
-    leaves: &L,
+fn traverse<const STATS: bool>(
+    bvh: &Bvh,
     ray: &Ray,
     t_lo: f32,
     t_hi: f32,
@@ -190,7 +85,7 @@ fn traverse<const STATS: bool, L: Leaves + ?Sized>(
     let mut best = Hit::NONE;
     let mut count = 0u32;
     let mut at = u32::MAX;
-    if nodes.is_empty() {
+    if bvh.nodes.is_empty() {
         return (best, 0);
     }
     let pr = PreparedRay::new(ray);
@@ -204,29 +99,46 @@ fn traverse<const STATS: bool, L: Leaves + ?Sized>(
                 st.leaves += 1;
                 st.triangles += n as u64;
             }
-            let stop = leaves.hits(&pr, first, n, |t, triangle, pos| {
-                if t < t_lo || t > t_hi {
-                    return false;
-                }
-                match want {
-                    Want::Nearest => {
-                        if best.update(t, triangle) {
-                            at = pos;
+            let tris = &bvh.tris[first..first + n];
+            for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
+                let last = block.len() - 1;
+                let (t4, zero) = pr
+                    .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
+                for (l, tri) in block.iter().enumerate() {
+                    let t = if zero >> l & 1 != 0 {
+                        let p = &tri.p;
+                        let c =
+                            |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+                        match pr.intersect(c(0), c(1), c(2)) {
+                            Some(t) => t,
+                            None => continue,
                         }
-                        false
+                    } else if t4[l] < f32::INFINITY {
+                        t4[l]
+                    } else {
+                        continue;
+                    };
+                    if t < t_lo || t > t_hi {
+                        continue;
                     }
-                    Want::Any => {
-                        best = Hit { t, triangle };
-                        true
-                    }
-                    Want::All => {
-                        count += 1;
-                        false
+                    match want {
+                        Want::Nearest => {
+                            if best.update(t, tri.index) {
+                                at = (first + b * LEAF_LANES + l) as u32;
+                            }
+                        }
+                        Want::Any => {
+                            return (
+                                Hit {
+                                    t,
+                                    triangle: tri.index,
+                                },
+                                1,
+                            )
+                        }
+                        Want::All => count += 1,
                     }
                 }
-            });
-            if stop {
-                return (best, 1);
             }
             if want == Want::Nearest {
                 limit = best.t.min(t_hi);
@@ -235,7 +147,7 @@ fn traverse<const STATS: bool, L: Leaves + ?Sized>(
             if STATS {
                 st.nodes += 1;
             }
-            let node = &nodes[code as usize];
+            let node = &bvh.nodes[code as usize];
             let (mut mask, tn) = children(node, &br, t_lo, limit * BOX_SLACK);
             if mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
@@ -254,8 +166,8 @@ fn traverse<const STATS: bool, L: Leaves + ?Sized>(
                     mask &= mask - 1;
                     let child = node.child[lane];
                     match leaf_of(child) {
-                        Some((first, _)) => leaves.prefetch(first),
-                        None => prefetch(nodes.as_ptr().wrapping_add(child as usize)),
+                        Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
+                        None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
                     }
                     let mut j = k;
                     while j > 0 && order[j - 1].0 < tn[lane] {
@@ -286,104 +198,44 @@ fn traverse<const STATS: bool, L: Leaves + ?Sized>(
     (best, if want == Want::All { count } else { at })
 }
 
-/// The nearest hit of each ray (see [`Bvh::nearest_single`]), counting with `STATS`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn nearest_each<const STATS: bool, L: Leaves + ?Sized>(
-    nodes: &[WideNode],
-    leaves: &L,
-    rays: &[Ray],
-    t_lo: &[f32],
-    t_hi: &[f32],
-    out: &mut [Hit],
-    at: &mut [u32],
-) -> SingleStats {
-    let mut stack = Vec::with_capacity(256);
-    let mut st = SingleStats::default();
-    for i in 0..rays.len() {
-        (out[i], at[i]) = traverse::<STATS, L>(
-            nodes,
-            leaves,
-            &rays[i],
-            t_lo[i],
-            t_hi[i],
-            Want::Nearest,
-            &mut stack,
-            &mut st,
-        );
-    }
-    st
-}
-
-/// Whether each ray hits anything within its interval (`Want::Any`), or with `t_lo`/`t_hi`
-/// absent how many triangles it hits (`Want::All`), into `out`.
-#[inline(always)]
-fn each<L: Leaves + ?Sized, T>(
-    nodes: &[WideNode],
-    leaves: &L,
-    rays: &[Ray],
-    bounds: Option<(&[f32], &[f32])>,
-    out: &mut [T],
-    put: impl Fn((Hit, u32)) -> T,
-) {
-    let mut stack = Vec::with_capacity(256);
-    let mut st = SingleStats::default();
-    for i in 0..rays.len() {
-        let (want, lo, hi) = match bounds {
-            Some((lo, hi)) => (Want::Any, lo[i], hi[i]),
-            None => (Want::All, 0.0, f32::INFINITY),
-        };
-        out[i] = put(traverse::<false, L>(
-            nodes, leaves, &rays[i], lo, hi, want, &mut stack, &mut st,
-        ));
-    }
-}
-
 crate::simd_dispatch! {
     fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
-        nearest_each::<false, _>(&bvh.nodes, &bvh.tris[..], rays, t_lo, t_hi, out, at);
+        let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
+        for i in 0..rays.len() {
+            (out[i], at[i]) = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st);
+        }
     }
 }
 
 crate::simd_dispatch! {
-    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> SingleStats {
-        nearest_each::<true, _>(&bvh.nodes, &bvh.tris[..], rays, t_lo, t_hi, out, at)
+    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> SingleStats {
+        let mut stack = Vec::with_capacity(256);
+        let mut st = SingleStats::default();
+        for i in 0..rays.len() {
+            out[i] = traverse::<true>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
+        }
+        st
     }
 }
 
 crate::simd_dispatch! {
     fn any_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
-        each(&bvh.nodes, &bvh.tris[..], rays, Some((t_lo, t_hi)), out, |h| h.0.is_hit())
+        let mut stack = Vec::with_capacity(256);
+        for i in 0..rays.len() {
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack, &mut st).0.is_hit();
+        }
     }
 }
 
 crate::simd_dispatch! {
     fn all_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut [u32]) -> () {
-        each(&bvh.nodes, &bvh.tris[..], rays, None, out, |h| h.1)
-    }
-}
-
-crate::simd_dispatch! {
-    fn block_nearest_dispatch(bvh: &BlockBvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
-        nearest_each::<false, _>(&bvh.nodes, &bvh.blocks[..], rays, t_lo, t_hi, out, at);
-    }
-}
-
-crate::simd_dispatch! {
-    fn block_nearest_counted_dispatch(bvh: &BlockBvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> SingleStats {
-        nearest_each::<true, _>(&bvh.nodes, &bvh.blocks[..], rays, t_lo, t_hi, out, at)
-    }
-}
-
-crate::simd_dispatch! {
-    fn block_any_dispatch(bvh: &BlockBvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
-        each(&bvh.nodes, &bvh.blocks[..], rays, Some((t_lo, t_hi)), out, |h| h.0.is_hit())
-    }
-}
-
-crate::simd_dispatch! {
-    fn block_all_dispatch(bvh: &BlockBvh, rays: &[Ray], out: &mut [u32]) -> () {
-        each(&bvh.nodes, &bvh.blocks[..], rays, None, out, |h| h.1)
+        let mut stack = Vec::with_capacity(256);
+        for i in 0..rays.len() {
+            let mut st = SingleStats::default();
+            out[i] = traverse::<false>(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack, &mut st).1;
+        }
     }
 }
 
@@ -415,8 +267,7 @@ impl Bvh {
         out: &mut [Hit],
     ) -> SingleStats {
         assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        let mut at = vec![0; rays.len()];
-        nearest_counted_dispatch(self, rays, t_lo, t_hi, out, &mut at)
+        nearest_counted_dispatch(self, rays, t_lo, t_hi, out)
     }
 
     /// Whether each ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at the first hit).
@@ -433,51 +284,10 @@ impl Bvh {
     }
 }
 
-impl BlockBvh {
-    /// [`Bvh::nearest_single`] over the blocks: the same hits bit for bit, and in `at` the
-    /// hit's lane in [`BlockBvh::blocks`] (`block * BLOCK + lane`; `u32::MAX` for a miss).
-    pub fn nearest_single(
-        &self,
-        rays: &[Ray],
-        t_lo: &[f32],
-        t_hi: &[f32],
-        out: &mut [Hit],
-        at: &mut [u32],
-    ) {
-        let n = rays.len();
-        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n && at.len() == n);
-        block_nearest_dispatch(self, rays, t_lo, t_hi, out, at)
-    }
-
-    /// [`BlockBvh::nearest_single`], counting the nodes, leaves and triangles it visits.
-    pub fn nearest_single_counted(
-        &self,
-        rays: &[Ray],
-        t_lo: &[f32],
-        t_hi: &[f32],
-        out: &mut [Hit],
-    ) -> SingleStats {
-        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        let mut at = vec![0; rays.len()];
-        block_nearest_counted_dispatch(self, rays, t_lo, t_hi, out, &mut at)
-    }
-
-    /// [`Bvh::any_hit_single`] over the blocks.
-    pub fn any_hit_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) {
-        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        block_any_dispatch(self, rays, t_lo, t_hi, out)
-    }
-
-    /// [`Bvh::count_hits_single`] over the blocks.
-    pub fn count_hits_single(&self, rays: &[Ray], out: &mut [u32]) {
-        assert!(out.len() == rays.len());
-        block_all_dispatch(self, rays, out)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Vec3;
     use crate::test_util::{hash01, perturbed_icosphere};
 
     /// Random rays from inside and outside: the nearest hit, the any-hit flag and the count are
@@ -513,28 +323,6 @@ mod tests {
         bvh.any_hit_single(&rays, &lo, &cut, &mut any);
         let mut count = vec![0; n];
         bvh.count_hits_single(&rays, &mut count);
-        // The blocks give the same answers, and their positions name the same triangles.
-        let blocks = BlockBvh::build(&mesh);
-        let mut near_b = vec![Hit::NONE; n];
-        let mut at_b = vec![0; n];
-        blocks.nearest_single(&rays, &lo, &hi, &mut near_b, &mut at_b);
-        assert_eq!(near_b, near);
-        for (h, &a) in near_b.iter().zip(&at_b) {
-            if h.is_hit() {
-                let b = &blocks.blocks[a as usize / BLOCK];
-                assert_eq!(b.index[a as usize % BLOCK], h.triangle);
-                assert_eq!(
-                    b.corners(a as usize % BLOCK),
-                    mesh.corners(h.triangle as usize)
-                );
-            }
-        }
-        let mut any_b = vec![false; n];
-        blocks.any_hit_single(&rays, &lo, &cut, &mut any_b);
-        assert_eq!(any_b, any);
-        let mut count_b = vec![0; n];
-        blocks.count_hits_single(&rays, &mut count_b);
-        assert_eq!(count_b, count);
         for (i, r) in rays.iter().enumerate() {
             let pr = PreparedRay::new(r);
             let mut want = Hit::NONE;

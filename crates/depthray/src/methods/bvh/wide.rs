@@ -184,7 +184,7 @@ impl Bvh {
 /// (Linux, transparent huge pages in `madvise` mode, as Embree does for its BVH). Incoherent
 /// rays on a big mesh touch a new 4 KiB page at almost every node and leaf: with small pages
 /// most of those are TLB misses.
-pub(super) fn advise_huge_pages<T>(v: &Vec<T>) {
+fn advise_huge_pages<T>(v: &Vec<T>) {
     const HUGE: usize = 2 << 20;
     let bytes = v.capacity() * std::mem::size_of::<T>();
     if bytes < 2 * HUGE {
@@ -205,7 +205,7 @@ pub(super) fn advise_huge_pages<T>(v: &Vec<T>) {
 
 /// `v` moved into a fresh allocation advised for huge pages ([`advise_huge_pages`]) before it
 /// is written.
-pub(super) fn huge_copy<T: Copy>(v: Vec<T>) -> Vec<T> {
+fn huge_copy<T: Copy>(v: Vec<T>) -> Vec<T> {
     let mut out = Vec::with_capacity(v.len());
     advise_huge_pages(&out);
     out.extend_from_slice(&v);
