@@ -137,8 +137,10 @@ fn main() {
         });
         println!("traversal     {:7.1} ns/ray", t * 1e9 / n as f64);
         // The rays in `RayOrder::coherent` (as ray queries trace them), the sort timed apart.
-        let (lo_w, hi_w) = (lo.to_array(), hi.to_array());
-        let (t_sort, order) = best_of(3, || RayOrder::coherent(&origins, &dirs, lo_w, hi_w));
+        let (lo_l, hi_l) = (frame.to_local(lo).as_f32(), frame.to_local(hi).as_f32());
+        let (t_sort, order) = best_of(3, || {
+            RayOrder::coherent(n, |i| rays[i], lo_l.to_array(), hi_l.to_array())
+        });
         let by_key: Vec<Ray> = order
             .positions()
             .iter()

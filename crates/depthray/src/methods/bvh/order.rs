@@ -13,8 +13,20 @@
 
 use rayon::prelude::*;
 
+use crate::camera::Ray;
+
 /// Bits per coordinate of the key.
 const BITS: u32 = 4;
+
+/// Cells per coordinate of the key.
+const CELLS: f32 = (1u32 << BITS) as f32;
+
+/// The box of [`key`]: corners and cells per unit length along each axis.
+struct KeyBox {
+    lo: [f32; 3],
+    hi: [f32; 3],
+    scale: [f32; 3],
+}
 
 /// The key of a ray that misses the box: the largest key.
 const MISS: u32 = (1 << (6 * BITS)) - 1;
@@ -30,23 +42,19 @@ pub struct RayOrder {
 }
 
 impl RayOrder {
-    /// The rays `origins[i] + t directions[i]` in an order in which neighbours are close in
-    /// entry point into the box `lo..hi` and in direction (see the module docs).
+    /// The `n` rays `ray(i)` (origin and direction) in an order in which neighbours are close
+    /// in entry point into the box `lo..hi` and in direction (see the module docs).
     pub fn coherent(
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
-        lo: [f64; 3],
-        hi: [f64; 3],
+        n: usize,
+        ray: impl Fn(usize) -> Ray + Sync,
+        lo: [f32; 3],
+        hi: [f32; 3],
     ) -> RayOrder {
-        assert_eq!(origins.len(), directions.len());
-        assert!(origins.len() < u32::MAX as usize);
-        let keys: Vec<u32> = origins
-            .par_iter()
-            .zip(directions.par_iter())
-            .map(|(o, d)| key(*o, *d, lo, hi))
-            .collect();
+        assert!(n < u32::MAX as usize);
+        let b = KeyBox::new(lo, hi);
+        let keys: Vec<u32> = (0..n).into_par_iter().map(|i| key(&ray(i), &b)).collect();
         let order = radix_order(&keys);
-        let mut inverse = vec![0u32; order.len()];
+        let mut inverse = vec![0u32; n];
         for (k, &i) in order.iter().enumerate() {
             inverse[i as usize] = k as u32;
         }
@@ -71,37 +79,47 @@ impl RayOrder {
 
 /// The key of one ray (see the module docs); [`MISS`] for a ray that misses the box (or has
 /// no direction).
-fn key(o: [f64; 3], d: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> u32 {
-    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+#[inline]
+fn key(r: &Ray, b: &KeyBox) -> u32 {
+    let (o, d) = (r.origin.to_array(), r.dir.to_array());
+    let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
     for a in 0..3 {
         let inv = 1.0 / d[a];
-        let (n, f) = ((lo[a] - o[a]) * inv, (hi[a] - o[a]) * inv);
-        // NaN (the ray in a slab plane) narrows nothing.
-        t0 = t0.max(n.min(f));
-        t1 = t1.min(n.max(f));
+        let (n, f) = ((b.lo[a] - o[a]) * inv, (b.hi[a] - o[a]) * inv);
+        // NaN (the ray in a slab plane) loses both comparisons: it narrows nothing.
+        let (n, f) = if n < f { (n, f) } else { (f, n) };
+        t0 = if n > t0 { n } else { t0 };
+        t1 = if f < t1 { f } else { t1 };
     }
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    if t0 > t1 || len == 0.0 || !len.is_finite() {
+    let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if t0 > t1 || len2 == 0.0 || !len2.is_finite() {
         return MISS;
     }
-    let cells = (1u32 << BITS) as f64;
-    let q = |x: f64| x.clamp(0.0, cells - 1.0) as u32;
-    let half = 0.5 * cells / len;
+    let half = 0.5 * CELLS / len2.sqrt();
+    let q = |x: f32| x.clamp(0.0, CELLS - 1.0) as u32;
     let mut c = [0u32; 6];
     for a in 0..3 {
-        let side = hi[a] - lo[a];
-        let p = o[a] + t0 * d[a];
-        c[a] = q(if side > 0.0 {
-            (p - lo[a]) * (cells / side)
-        } else {
-            0.0
-        });
-        c[3 + a] = q(d[a] * half + 0.5 * cells);
+        c[a] = q((o[a] + t0 * d[a] - b.lo[a]) * b.scale[a]);
+        c[3 + a] = q(d[a] * half + 0.5 * CELLS);
     }
     // Bit `b` of coordinate `a` goes to bit `6 b + 5 - a`.
     c.iter()
         .enumerate()
         .fold(0, |k, (a, &x)| k | SPREAD[x as usize] << (5 - a))
+}
+
+impl KeyBox {
+    fn new(lo: [f32; 3], hi: [f32; 3]) -> KeyBox {
+        let scale = [0, 1, 2].map(|a| {
+            let side = hi[a] - lo[a];
+            if side > 0.0 {
+                CELLS / side
+            } else {
+                0.0
+            }
+        });
+        KeyBox { lo, hi, scale }
+    }
 }
 
 /// `SPREAD[x]`: bit `b` of `x` moved to bit `6 b`.
@@ -160,27 +178,32 @@ fn radix_order(keys: &[u32]) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::Vec3;
     use crate::test_util::hash01;
 
     /// The order is a permutation, sorted by key, stable among equal keys, puts rays that miss
     /// the box last, and `unsort` puts results back in the rays' order.
     #[test]
     fn order_is_a_stable_sort_by_key() {
-        let h = |k: u64| hash01(k) * 4.0 - 2.0;
-        let n = 5000u64;
-        let o: Vec<[f64; 3]> = (0..n).map(|k| [0, 1, 2].map(|a| h(6 * k + a))).collect();
-        let d: Vec<[f64; 3]> = (0..n).map(|k| [3, 4, 5].map(|a| h(6 * k + a))).collect();
+        let h = |k: u64| hash01(k) as f32 * 4.0 - 2.0;
+        let rays: Vec<Ray> = (0..5000u64)
+            .map(|k| Ray {
+                origin: Vec3::new(h(6 * k), h(6 * k + 1), h(6 * k + 2)),
+                dir: Vec3::new(h(6 * k + 3), h(6 * k + 4), h(6 * k + 5)),
+            })
+            .collect();
         let (lo, hi) = ([-0.5; 3], [0.5; 3]);
-        let order = RayOrder::coherent(&o, &d, lo, hi);
+        let b = KeyBox::new(lo, hi);
+        let order = RayOrder::coherent(rays.len(), |i| rays[i], lo, hi);
         let pos = order.positions();
-        let mut seen = vec![false; o.len()];
+        let mut seen = vec![false; rays.len()];
         for &i in pos {
             assert!(!std::mem::replace(&mut seen[i as usize], true));
         }
         assert!(seen.iter().all(|&s| s));
         let keys: Vec<u32> = pos
             .iter()
-            .map(|&i| key(o[i as usize], d[i as usize], lo, hi))
+            .map(|&i| key(&rays[i as usize], &b))
             .collect();
         for (w, k) in pos.windows(2).zip(keys.windows(2)) {
             assert!(k[0] < k[1] || (k[0] == k[1] && w[0] < w[1]));
@@ -190,9 +213,13 @@ mod tests {
         assert!(back.iter().enumerate().all(|(i, &v)| v == 3 * i as u32));
         // A ray away from the box misses it, as does a ray with no direction; one through its
         // centre does not.
-        assert_eq!(key([2.0, 0.0, 0.0], [1.0, 0.0, 0.0], lo, hi), MISS);
-        assert_eq!(key([0.0; 3], [0.0; 3], lo, hi), MISS);
-        assert!(key([2.0, 0.0, 0.0], [-1.0, 0.0, 0.0], lo, hi) < MISS);
+        let ray = |o: [f32; 3], d: [f32; 3]| Ray {
+            origin: Vec3::from_array(o),
+            dir: Vec3::from_array(d),
+        };
+        assert_eq!(key(&ray([2.0, 0.0, 0.0], [1.0, 0.0, 0.0]), &b), MISS);
+        assert_eq!(key(&ray([0.0; 3], [0.0; 3]), &b), MISS);
+        assert!(key(&ray([2.0, 0.0, 0.0], [-1.0, 0.0, 0.0]), &b) < MISS);
         assert!(keys.contains(&MISS) && keys.last() == Some(&MISS));
     }
 }
