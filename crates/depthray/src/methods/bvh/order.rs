@@ -201,10 +201,7 @@ mod tests {
             assert!(!std::mem::replace(&mut seen[i as usize], true));
         }
         assert!(seen.iter().all(|&s| s));
-        let keys: Vec<u32> = pos
-            .iter()
-            .map(|&i| key(&rays[i as usize], &b))
-            .collect();
+        let keys: Vec<u32> = pos.iter().map(|&i| key(&rays[i as usize], &b)).collect();
         for (w, k) in pos.windows(2).zip(keys.windows(2)) {
             assert!(k[0] < k[1] || (k[0] == k[1] && w[0] < w[1]));
         }

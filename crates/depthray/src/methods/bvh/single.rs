@@ -10,13 +10,14 @@
 //! [`PreparedRay::intersect`]) under the shared tie rule. So the nearest hit of a ray is
 //! `naive`'s bit for bit.
 //!
-//! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step);
-//! the tree's arrays are backed by huge pages where the system allows (see
-//! `wide::advise_huge_pages`), and ray queries trace them in [`super::RayOrder`]. Dead ends:
+//! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step, each
+//! depending on the last): so each thread walks several rays at once, one step of each in
+//! turn, prefetching the node or leaf each will visit next ([`run`]), and the tree's arrays
+//! are backed by huge pages where the system allows (see `wide::advise_huge_pages`). Dead ends:
 //! leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`) visited more nodes for fewer
 //! triangles, no faster, with 30 % more memory; leaf triangles regrouped as structure-of-arrays
-//! blocks of four (one vector test per block, no gathers) ran a third fewer instructions, no
-//! faster in random order and no faster in coherent order either.
+//! blocks of four (one vector test per block, no gathers) ran a third fewer instructions but
+//! were no faster one ray at a time, whose walk waits on memory.
 
 // Lane loops index fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
@@ -66,35 +67,66 @@ pub struct SingleStats {
     pub triangles: u64,
 }
 
-/// The traversal. Hits count when `t_lo <= t <= t_hi` (and `t > 0`, as the shared test
-/// requires). `Nearest` returns the nearest such hit and its position in [`Bvh::tris`]; `Any`
-/// stops at the first; `All` counts every triangle hit, returned as the count.
+/// Rays one thread traverses at once, interleaved ([`run`]).
+const INTERLEAVE: usize = 8;
+
+/// One ray's traversal, advanced one node or leaf at a time ([`Walk::step`]). Hits count when
+/// `t_lo <= t <= t_hi` (and `t > 0`, as the shared test requires). `Nearest` keeps the
+/// nearest such hit and its position in [`Bvh::tris`]; `Any` stops at the first; `All`
+/// counts every triangle hit.
 ///
 /// The ray descends into its nearest hit child directly; only the other hit children go on
 /// the stack (farthest first), so a node with one hit child costs no stack traffic.
-#[inline(always)]
-fn traverse<const STATS: bool>(
-    bvh: &Bvh,
-    ray: &Ray,
+struct Walk {
+    pr: PreparedRay,
+    br: SlabRay,
     t_lo: f32,
     t_hi: f32,
-    want: Want,
-    stack: &mut Vec<(u32, f32)>,
-    st: &mut SingleStats,
-) -> (Hit, u32) {
-    let mut best = Hit::NONE;
-    let mut count = 0u32;
-    let mut at = u32::MAX;
-    if bvh.nodes.is_empty() {
-        return (best, 0);
+    /// Nodes entered beyond this `t` (times [`BOX_SLACK`]) cannot hold a nearer hit.
+    limit: f32,
+    best: Hit,
+    at: u32,
+    count: u32,
+    /// The node or leaf visited next.
+    code: u32,
+    stack: Vec<(u32, f32)>,
+}
+
+impl Walk {
+    fn new(ray: &Ray, t_lo: f32, t_hi: f32, stack: Vec<(u32, f32)>) -> Walk {
+        let mut w = Walk {
+            pr: PreparedRay::new(ray),
+            br: SlabRay::new(ray.origin.to_array(), ray.dir.to_array()),
+            t_lo,
+            t_hi,
+            limit: t_hi,
+            best: Hit::NONE,
+            at: u32::MAX,
+            count: 0,
+            code: 0,
+            stack,
+        };
+        w.stack.clear();
+        w
     }
-    let pr = PreparedRay::new(ray);
-    let br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
-    let mut limit = t_hi;
-    stack.clear();
-    let mut code = 0u32;
-    'walk: loop {
-        if let Some((first, n)) = leaf_of(code) {
+
+    /// What the walk found: the hit and, for `All`, the count, else the hit's position.
+    fn result(&self, want: Want) -> (Hit, u32) {
+        (
+            self.best,
+            if want == Want::All {
+                self.count
+            } else {
+                self.at
+            },
+        )
+    }
+
+    /// Visits the next node or leaf; false when the walk is over. The node or leaf to visit
+    /// next is prefetched, so that other walks can run while it arrives.
+    #[inline(always)]
+    fn step<const STATS: bool>(&mut self, bvh: &Bvh, want: Want, st: &mut SingleStats) -> bool {
+        if let Some((first, n)) = leaf_of(self.code) {
             if STATS {
                 st.leaves += 1;
                 st.triangles += n as u64;
@@ -102,14 +134,15 @@ fn traverse<const STATS: bool>(
             let tris = &bvh.tris[first..first + n];
             for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
                 let last = block.len() - 1;
-                let (t4, zero) = pr
+                let (t4, zero) = self
+                    .pr
                     .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
                 for (l, tri) in block.iter().enumerate() {
                     let t = if zero >> l & 1 != 0 {
                         let p = &tri.p;
                         let c =
                             |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                        match pr.intersect(c(0), c(1), c(2)) {
+                        match self.pr.intersect(c(0), c(1), c(2)) {
                             Some(t) => t,
                             None => continue,
                         }
@@ -118,43 +151,42 @@ fn traverse<const STATS: bool>(
                     } else {
                         continue;
                     };
-                    if t < t_lo || t > t_hi {
+                    if t < self.t_lo || t > self.t_hi {
                         continue;
                     }
                     match want {
                         Want::Nearest => {
-                            if best.update(t, tri.index) {
-                                at = (first + b * LEAF_LANES + l) as u32;
+                            if self.best.update(t, tri.index) {
+                                self.at = (first + b * LEAF_LANES + l) as u32;
                             }
                         }
                         Want::Any => {
-                            return (
-                                Hit {
-                                    t,
-                                    triangle: tri.index,
-                                },
-                                1,
-                            )
+                            self.best = Hit {
+                                t,
+                                triangle: tri.index,
+                            };
+                            return false;
                         }
-                        Want::All => count += 1,
+                        Want::All => self.count += 1,
                     }
                 }
             }
             if want == Want::Nearest {
-                limit = best.t.min(t_hi);
+                self.limit = self.best.t.min(self.t_hi);
             }
         } else {
             if STATS {
                 st.nodes += 1;
             }
-            let node = &bvh.nodes[code as usize];
-            let (mut mask, tn) = children(node, &br, t_lo, limit * BOX_SLACK);
+            let node = &bvh.nodes[self.code as usize];
+            let (mut mask, tn) = children(node, &self.br, self.t_lo, self.limit * BOX_SLACK);
             if mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
-                    code = node.child[lane];
-                    continue 'walk;
+                    self.code = node.child[lane];
+                    prefetch_code(bvh, self.code);
+                    return true;
                 }
                 // Two or more: sort by entry distance, push all but the nearest farthest
                 // first, descend into the nearest.
@@ -164,78 +196,115 @@ fn traverse<const STATS: bool>(
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    let child = node.child[lane];
-                    match leaf_of(child) {
-                        Some((first, _)) => prefetch(bvh.tris.as_ptr().wrapping_add(first)),
-                        None => prefetch(bvh.nodes.as_ptr().wrapping_add(child as usize)),
-                    }
                     let mut j = k;
                     while j > 0 && order[j - 1].0 < tn[lane] {
                         order[j] = order[j - 1];
                         j -= 1;
                     }
-                    order[j] = (tn[lane], child);
+                    order[j] = (tn[lane], node.child[lane]);
                     k += 1;
                 }
-                stack.extend(order[..k - 1].iter().map(|&(t, child)| (child, t)));
-                code = order[k - 1].1;
-                continue 'walk;
+                self.stack
+                    .extend(order[..k - 1].iter().map(|&(t, child)| (child, t)));
+                self.code = order[k - 1].1;
+                prefetch_code(bvh, self.code);
+                return true;
             }
         }
         // Next: the nearest deferred child that may still hold a nearer hit.
-        loop {
-            match stack.pop() {
-                None => break 'walk,
-                Some((c, t_near)) => {
-                    if t_near <= limit * BOX_SLACK {
-                        code = c;
-                        continue 'walk;
-                    }
-                }
+        while let Some((c, t_near)) = self.stack.pop() {
+            if t_near <= self.limit * BOX_SLACK {
+                self.code = c;
+                prefetch_code(bvh, c);
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// Prefetches the node or the start of the leaf that `code` names.
+#[inline(always)]
+fn prefetch_code(bvh: &Bvh, code: u32) {
+    let p = match leaf_of(code) {
+        Some((first, _)) => bvh.tris.as_ptr().wrapping_add(first) as *const u8,
+        None => bvh.nodes.as_ptr().wrapping_add(code as usize) as *const u8,
+    };
+    for line in 0..4 {
+        prefetch(p.wrapping_add(64 * line));
+    }
+}
+
+/// Traverses every ray, [`INTERLEAVE`] at a time on this thread: each walk takes one step in
+/// turn, so while one waits for the node it prefetched the others compute (a single walk is
+/// a chain of dependent loads, each a likely cache miss on a big mesh). Each ray's own walk
+/// is the same steps in the same order as alone, so its answer is the same bit for bit.
+/// `put(i, result)` receives ray `i`'s [`Walk::result`].
+#[inline(always)]
+fn run<const STATS: bool>(
+    bvh: &Bvh,
+    rays: &[Ray],
+    interval: impl Fn(usize) -> (f32, f32),
+    want: Want,
+    mut put: impl FnMut(usize, (Hit, u32)),
+) -> SingleStats {
+    let mut st = SingleStats::default();
+    if bvh.nodes.is_empty() {
+        let none = (Hit::NONE, if want == Want::All { 0 } else { u32::MAX });
+        (0..rays.len()).for_each(|i| put(i, none));
+        return st;
+    }
+    let start = |i: usize, stack| {
+        let (lo, hi) = interval(i);
+        Walk::new(&rays[i], lo, hi, stack)
+    };
+    let mut walks: Vec<(usize, Walk)> = (0..INTERLEAVE.min(rays.len()))
+        .map(|i| (i, start(i, Vec::with_capacity(256))))
+        .collect();
+    let mut next = walks.len();
+    while !walks.is_empty() {
+        let mut w = 0;
+        while w < walks.len() {
+            let (i, walk) = &mut walks[w];
+            if walk.step::<STATS>(bvh, want, &mut st) {
+                w += 1;
+                continue;
+            }
+            put(*i, walk.result(want));
+            if next < rays.len() {
+                let stack = std::mem::take(&mut walk.stack);
+                walks[w] = (next, start(next, stack));
+                next += 1;
+                w += 1;
+            } else {
+                walks.swap_remove(w);
             }
         }
     }
-    (best, if want == Want::All { count } else { at })
+    st
 }
 
 crate::simd_dispatch! {
     fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
-        let mut stack = Vec::with_capacity(256);
-        let mut st = SingleStats::default();
-        for i in 0..rays.len() {
-            (out[i], at[i]) = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st);
-        }
+        run::<false>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Nearest, |i, r| (out[i], at[i]) = r);
     }
 }
 
 crate::simd_dispatch! {
     fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> SingleStats {
-        let mut stack = Vec::with_capacity(256);
-        let mut st = SingleStats::default();
-        for i in 0..rays.len() {
-            out[i] = traverse::<true>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Nearest, &mut stack, &mut st).0;
-        }
-        st
+        run::<true>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Nearest, |i, r| out[i] = r.0)
     }
 }
 
 crate::simd_dispatch! {
     fn any_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
-        let mut stack = Vec::with_capacity(256);
-        for i in 0..rays.len() {
-            let mut st = SingleStats::default();
-            out[i] = traverse::<false>(bvh, &rays[i], t_lo[i], t_hi[i], Want::Any, &mut stack, &mut st).0.is_hit();
-        }
+        run::<false>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Any, |i, r| out[i] = r.0.is_hit());
     }
 }
 
 crate::simd_dispatch! {
     fn all_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut [u32]) -> () {
-        let mut stack = Vec::with_capacity(256);
-        for i in 0..rays.len() {
-            let mut st = SingleStats::default();
-            out[i] = traverse::<false>(bvh, &rays[i], 0.0, f32::INFINITY, Want::All, &mut stack, &mut st).1;
-        }
+        run::<false>(bvh, rays, |_| (0.0, f32::INFINITY), Want::All, |i, r| out[i] = r.1);
     }
 }
 
