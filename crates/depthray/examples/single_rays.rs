@@ -174,6 +174,25 @@ fn main() {
                 .expect("cast")
         });
         println!("RayQuery::cast {:7.1} ns/ray", t * 1e9 / n as f64);
+        let o_sorted: Vec<[f64; 3]> = order
+            .positions()
+            .iter()
+            .map(|&i| origins[i as usize])
+            .collect();
+        let d_sorted: Vec<[f64; 3]> = order
+            .positions()
+            .iter()
+            .map(|&i| dirs[i as usize])
+            .collect();
+        let (t, _) = best_of(3, || {
+            query
+                .cast(&o_sorted, &d_sorted, 0.0, f64::INFINITY)
+                .expect("cast")
+        });
+        println!(
+            "RayQuery::cast, rays given in coherent order {:7.1} ns/ray",
+            t * 1e9 / n as f64
+        );
         let away: Vec<[f64; 3]> = dirs.iter().map(|d| d.map(|x| -x)).collect();
         let (t, _) = best_of(3, || {
             query

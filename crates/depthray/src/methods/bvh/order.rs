@@ -52,7 +52,10 @@ impl RayOrder {
     ) -> RayOrder {
         assert!(n < u32::MAX as usize);
         let b = KeyBox::new(lo, hi);
-        let keys: Vec<u32> = (0..n).into_par_iter().map(|i| key(&ray(i), &b)).collect();
+        let mut keys = vec![0u32; n];
+        keys.par_chunks_mut(KEY_TASK)
+            .enumerate()
+            .for_each(|(k, out)| keys_dispatch(&ray, k * KEY_TASK, &b, out));
         let order = radix_order(&keys);
         let mut inverse = vec![0u32; n];
         for (k, &i) in order.iter().enumerate() {
@@ -78,8 +81,8 @@ impl RayOrder {
 }
 
 /// The key of one ray (see the module docs); [`MISS`] for a ray that misses the box (or has
-/// no direction).
-#[inline]
+/// no direction). The reference of [`keys_lanes`].
+#[cfg(test)]
 fn key(r: &Ray, b: &KeyBox) -> u32 {
     let (o, d) = (r.origin.to_array(), r.dir.to_array());
     let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
@@ -122,7 +125,64 @@ impl KeyBox {
     }
 }
 
+/// Keys per parallel task.
+const KEY_TASK: usize = 4096;
+
+/// Keys of the rays `ray(first + j)` into `out[j]` (see the module docs; [`MISS`] for a ray
+/// that misses the box or has no direction), eight at a time as lane loops (the form LLVM
+/// vectorises).
+#[inline(always)]
+fn keys_lanes(ray: &(impl Fn(usize) -> Ray + Sync), first: usize, b: &KeyBox, out: &mut [u32]) {
+    const L: usize = 8;
+    for (c, out) in out.chunks_mut(L).enumerate() {
+        let m = out.len();
+        let r: [Ray; L] = std::array::from_fn(|l| ray(first + c * L + l.min(m - 1)));
+        let mut t0 = [0.0f32; L];
+        let mut t1 = [f32::INFINITY; L];
+        let mut len2 = [0.0f32; L];
+        for a in 0..3 {
+            for l in 0..L {
+                let (o, d) = (r[l].origin.to_array()[a], r[l].dir.to_array()[a]);
+                let inv = 1.0 / d;
+                let (n, f) = ((b.lo[a] - o) * inv, (b.hi[a] - o) * inv);
+                let (n, f) = if n < f { (n, f) } else { (f, n) };
+                t0[l] = if n > t0[l] { n } else { t0[l] };
+                t1[l] = if f < t1[l] { f } else { t1[l] };
+                len2[l] += d * d;
+            }
+        }
+        let mut k = [0u32; L];
+        for a in 0..3 {
+            for l in 0..L {
+                let (o, d) = (r[l].origin.to_array()[a], r[l].dir.to_array()[a]);
+                let half = 0.5 * CELLS / len2[l].sqrt();
+                let q = |x: f32| x.clamp(0.0, CELLS - 1.0) as u32;
+                let p = q((o + t0[l] * d - b.lo[a]) * b.scale[a]);
+                let v = q(d * half + 0.5 * CELLS);
+                k[l] |= spread(p) << (5 - a) | spread(v) << (2 - a);
+            }
+        }
+        for l in 0..m {
+            let miss = t0[l] > t1[l] || len2[l] == 0.0 || !len2[l].is_finite();
+            out[l] = if miss { MISS } else { k[l] };
+        }
+    }
+}
+
+crate::simd_dispatch! {
+    fn keys_dispatch(ray: &(impl Fn(usize) -> Ray + Sync), first: usize, b: &KeyBox, out: &mut [u32]) -> () {
+        keys_lanes(ray, first, b, out)
+    }
+}
+
+/// Bit `b` of a [`BITS`]-bit `x` moved to bit `6 b`.
+#[inline(always)]
+fn spread(x: u32) -> u32 {
+    (x & 1) | (x & 2) << 5 | (x & 4) << 10 | (x & 8) << 15
+}
+
 /// `SPREAD[x]`: bit `b` of `x` moved to bit `6 b`.
+#[cfg(test)]
 const SPREAD: [u32; 1 << BITS] = {
     let mut t = [0u32; 1 << BITS];
     let mut x = 0;
@@ -202,6 +262,12 @@ mod tests {
         }
         assert!(seen.iter().all(|&s| s));
         let keys: Vec<u32> = pos.iter().map(|&i| key(&rays[i as usize], &b)).collect();
+        // The vectorised keys are the reference's, at every SIMD level and for a tail.
+        let mut lanes = vec![0u32; rays.len() - 3];
+        keys_dispatch(&|i| rays[i], 3, &b, &mut lanes);
+        for (j, &k) in lanes.iter().enumerate() {
+            assert_eq!(k, key(&rays[j + 3], &b), "ray {}", j + 3);
+        }
         for (w, k) in pos.windows(2).zip(keys.windows(2)) {
             assert!(k[0] < k[1] || (k[0] == k[1] && w[0] < w[1]));
         }
