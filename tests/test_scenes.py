@@ -252,3 +252,34 @@ def test_the_benchmark_section_on_instances_shows_every_case():
     text = "\n".join(instances_section(doc))
     assert "| 100 instances | 1,000 | shared | 120 | 40 | 1.20 |" in text
     assert "× 3.00" in text and text.startswith("## Scenes of instances")
+
+
+def test_an_array_of_transforms_places_a_mesh_many_times(spot):
+    """``(mesh, (N, 4, 4) array)`` is N instances, the same scene as N pairs; a bad shape or a
+    bad matrix in the array is an error naming the item or the instance."""
+    ts = np.stack([moved(0.9 * k, 0.1 * k, -0.3 * k, 1.0 - 0.05 * k, 0.3 * k) for k in range(5)])
+    a = depthray.Scene([(spot, ts)], "bvh")
+    b = depthray.Scene([(spot, t) for t in ts], "bvh")
+    one = depthray.Scene((spot, ts), "bvh")  # one pair needs no list
+    assert len(a.instances) == len(one.instances) == 5
+    np.testing.assert_array_equal(a.mesh.vertices, b.mesh.vertices)
+    for _, cam in depthray.view_cameras(b.mesh, "cube", size=32)[:2]:
+        r = a.render(cam, full=True)
+        np.testing.assert_array_equal(r.instance_id, b.render(cam, full=True).instance_id)
+        np.testing.assert_array_equal(r.depth, one.render(cam))
+    assert set(np.unique(r.instance_id)) >= {0, 4}
+    with pytest.raises(ValueError, match=r"scene item 0.*\(N, 4, 4\)"):
+        depthray._core.Scene([(spot, np.zeros((3, 4, 3)))], "bvh")
+    bad = ts.copy()
+    bad[3, 1, 1] = np.nan
+    with pytest.raises(ValueError, match="instance 3.*non-finite"):
+        depthray.Scene([(spot, bad)])
+    # Many instances from one array: a tetrahedron placed 200,000 times.
+    tet = depthray.Mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32),
+                        np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    many = np.tile(np.eye(4), (200_000, 1, 1))
+    many[:, 0, 3] = np.arange(200_000) * 2.0
+    s = depthray.Scene((tet, many), "bvh")
+    assert s.shares_geometry
+    hits = s.cast_rays(np.array([[1e5 + 0.2, 0.2, -1.0]]), np.array([[0.0, 0.0, 1.0]]))
+    assert hits.triangle_id[0] >= 0 and np.isclose(hits.t[0], 1.0)

@@ -165,9 +165,10 @@ Instance = Tuple[Mesh, Matrix4]
 
 class Scene:
     """The core of ``depthray.Scene`` (a Python subclass, which is what users make): a Mesh,
-    or a list of ``(Mesh, 4x4 world-from-mesh)`` instances, prepared once for one method
-    (``bvh`` shares each mesh's geometry between its instances, the other methods render the
-    instances merged into one world-space mesh).
+    or a list of ``(Mesh, transforms)`` instances (a 4x4 world-from-mesh matrix or an (N, 4, 4)
+    float64 array of them), prepared once for one method (``bvh`` shares each mesh's geometry
+    between its instances, the other methods render the instances merged into one world-space
+    mesh).
 
     Preparing is the BVH build for ``bvh``, the cluster order for ``raster``, nothing for
     ``naive``. ``auto`` picks ``bvh`` or ``raster`` for a job of ``views`` views of

@@ -161,10 +161,12 @@ def _outputs(outputs: Optional[Sequence[str]]) -> List[str]:
 
 
 def _is_transform(m: Any) -> bool:
+    """A 4x4 matrix or an (N, 4, 4) array of them."""
     try:
-        return np.asarray(m, dtype=np.float64).shape == (4, 4)
+        shape = np.asarray(m, dtype=np.float64).shape
     except (TypeError, ValueError):
         return False
+    return shape == (4, 4) or (len(shape) == 3 and shape[1:] == (4, 4))
 
 
 def _is_trimesh_scene(obj: Any) -> bool:
@@ -188,18 +190,20 @@ def _trimesh_scene_instances(scene: Any) -> List[Tuple[Mesh, List[List[float]]]]
     return out
 
 
-def _instances(obj: Any) -> Union[Mesh, List[Tuple[Mesh, List[List[float]]]]]:
+def _instances(obj: Any) -> Union[Mesh, List[Tuple[Mesh, np.ndarray]]]:
     """What :class:`Scene` is made of: a Mesh, or a list of ``(Mesh, 4x4)`` instances."""
     if isinstance(obj, Scene):
         return obj.instances
     if _is_trimesh_scene(obj):
         return _trimesh_scene_instances(obj)
+    if isinstance(obj, tuple) and len(obj) == 2 and _is_transform(obj[1]):
+        obj = [obj]  # one (mesh, transforms) pair
     if isinstance(obj, list) or (isinstance(obj, tuple) and not _is_mesh_pair(obj)):
         out = []
         for i, item in enumerate(obj):
             if isinstance(item, tuple) and len(item) == 2 and _is_transform(item[1]):
                 m, t = item
-                out.append((as_mesh(m), np.asarray(t, dtype=np.float64).tolist()))
+                out.append((as_mesh(m), np.ascontiguousarray(t, dtype=np.float64)))
             elif _is_trimesh_scene(item):
                 out.extend(_trimesh_scene_instances(item))
             else:
@@ -226,8 +230,10 @@ class Scene(_core.Scene):
 
     ``Scene(obj, method="auto", views=1, width=256, height=256)``: ``obj`` is anything
     :func:`as_mesh` takes, a ``trimesh.Scene`` (its instances kept), or a list whose items are
-    meshes or ``(mesh, 4x4 world-from-mesh)`` pairs. ``auto`` is resolved for ``views`` views
-    of ``width`` x ``height``.
+    meshes or ``(mesh, transforms)`` pairs, ``transforms`` one 4x4 world-from-mesh matrix or an
+    ``(N, 4, 4)`` array placing the mesh N times (read in place, so a million instances cost
+    the array, not a Python list of matrices); one pair alone needs no list. ``auto`` is
+    resolved for ``views`` views of ``width`` x ``height``.
 
     Every method renders a scene bit for bit like the one world-space mesh its instances make
     (the merged mesh). ``bvh`` shares geometry: one BVH per distinct mesh under one over the
@@ -235,8 +241,9 @@ class Scene(_core.Scene):
     (``shares_geometry`` is true). The other methods render the merged mesh itself, a copy of
     every instance's triangles, and refuse one of more than 2**25 triangles; ``auto`` takes
     ``bvh`` there. ``triangle_id`` is the triangle within its instance's mesh and
-    ``instance_id`` the instance's index. On a shared scene, ``mesh``, ray queries
-    (``cast_rays``...) and panoramic cameras make the merged mesh on first use.
+    ``instance_id`` the instance's index. On a shared scene only ``mesh`` makes the merged
+    mesh (on first use); ray queries (``cast_rays``...), panoramic and clipped cameras trace
+    the shared BVH and answer as the merged mesh, bit for bit.
 
     A scene pickles as its meshes (each once), its transforms, method and plan, and is
     prepared again where it is unpickled: rebuilding a BVH takes a fraction of a second per

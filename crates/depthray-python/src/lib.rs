@@ -20,7 +20,7 @@ use depthray::views::{UpAxis, ViewPreset};
 use depthray::{DepthImage, DepthKind, Error, Method, RenderOptions};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike2, PyArrayMethods,
-    PyReadonlyArray2,
+    PyReadonlyArray2, PyReadonlyArray3,
 };
 use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -747,23 +747,42 @@ fn placed(py: Python<'_>, items: &[Instance]) -> PyResult<Vec<PlacedMesh>> {
     Ok(out)
 }
 
-/// Instances from a `Mesh` or a list of `(Mesh, 4x4 world-from-mesh)` pairs.
+/// Instances from a `Mesh` or a list of `(Mesh, transforms)` pairs, `transforms` one 4x4
+/// world-from-mesh matrix or an (N, 4, 4) float64 array of N (read in place: a million
+/// instances need no Python list of matrices).
 fn instances(obj: &Bound<'_, PyAny>) -> PyResult<Instances> {
     if let Ok(m) = obj.extract::<PyRef<'_, Mesh>>() {
         return Ok(Instances::single(m.0.clone()));
     }
-    let pairs: Vec<(PyRef<'_, Mesh>, Vec<Vec<f64>>)> = obj.extract().map_err(|_| {
-        PyTypeError::new_err("a scene is a Mesh or a list of (Mesh, 4x4 transform) pairs")
-    })?;
+    let kind =
+        || PyTypeError::new_err("a scene is a Mesh or a list of (Mesh, 4x4 transform) pairs");
+    let pairs: Vec<(PyRef<'_, Mesh>, Bound<'_, PyAny>)> = obj.extract().map_err(|_| kind())?;
     let mut items = Vec::with_capacity(pairs.len());
-    for (k, (mesh, rows)) in pairs.into_iter().enumerate() {
-        let m = to_mat4(rows).map_err(|_| {
-            PyValueError::new_err(format!("instance {k}: the transform must be 4x4"))
-        })?;
-        items.push(Instance {
+    for (k, (mesh, t)) in pairs.into_iter().enumerate() {
+        let bad = |what: &str| PyValueError::new_err(format!("scene item {k}: {what}"));
+        let place = |m: [[f64; 4]; 4]| Instance {
             mesh: mesh.0.clone(),
             world_from_mesh: Transform(m),
-        });
+        };
+        if let Ok(a) = t.extract::<PyReadonlyArray3<'_, f64>>() {
+            let a = a.as_array();
+            if a.shape()[1..] != [4, 4] {
+                return Err(bad(&format!(
+                    "an array of transforms must be (N, 4, 4), got {:?}",
+                    a.shape()
+                )));
+            }
+            for m in a.outer_iter() {
+                items.push(place(std::array::from_fn(|i| {
+                    std::array::from_fn(|j| m[[i, j]])
+                })));
+            }
+        } else {
+            let rows: Vec<Vec<f64>> = t.extract().map_err(|_| bad("the transform must be 4x4"))?;
+            items.push(place(
+                to_mat4(rows).map_err(|_| bad("the transform must be 4x4"))?,
+            ));
+        }
     }
     Instances::new(items).map_err(err)
 }

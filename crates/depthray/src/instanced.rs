@@ -12,9 +12,10 @@
 //! by the triangles in view, so the saving would hold only for scenes mostly out of view.
 //!
 //! Both render the merged mesh's image bit for bit. A shared scene makes the merged mesh only
-//! when something needs it whole: ray queries and panoramic cameras (through
-//! [`crate::query`]) and [`InstancedScene::mesh`]; surface outputs (normals, points, uv) are
-//! computed from the triangles made as in the merge ([`SharedBvh::triangle`]).
+//! when asked for it whole ([`InstancedScene::mesh`]): ray queries, panoramic and clipped
+//! cameras go through the shared BVH ([`crate::query`] over [`SharedBvh`]), and surface
+//! outputs (normals, points, uv) are computed from the triangles made as in the merge
+//! ([`SharedBvh::triangle`]).
 
 use std::sync::{Arc, OnceLock};
 
@@ -43,7 +44,7 @@ pub struct InstancedScene {
     pub build_s: f64,
     /// The merged mesh of a shared scene, made on first need.
     merged: OnceLock<Arc<Mesh>>,
-    /// Ray queries of a shared scene (over the merged mesh), made on first need.
+    /// Ray queries of a shared scene (through its shared BVH), made on first need.
     rays: OnceLock<RayQuery>,
 }
 
@@ -52,7 +53,7 @@ enum Traced {
     /// The merged mesh and a method prepared for it.
     Merged { scene: Scene, instances: Instances },
     /// `bvh` over shared geometry.
-    Shared(SharedBvh),
+    Shared(Arc<SharedBvh>),
 }
 
 /// A view of an [`InstancedScene`]: the image (triangle ids local to their mesh), the instance
@@ -123,7 +124,7 @@ impl InstancedScene {
         plan: Plan,
     ) -> Result<InstancedScene> {
         let map = InstanceMap::of(&instances);
-        let bvh = SharedBvh::new(instances)?;
+        let bvh = Arc::new(SharedBvh::new(instances)?);
         let cell = OnceLock::new();
         if let Some(m) = merged {
             let _ = cell.set(m);
@@ -174,6 +175,15 @@ impl InstancedScene {
         }
     }
 
+    /// Whether the merged mesh exists: always for a scene that renders it, for a shared scene
+    /// only once [`InstancedScene::mesh`] was asked for.
+    pub fn has_merged(&self) -> bool {
+        match &self.traced {
+            Traced::Merged { .. } => true,
+            Traced::Shared(_) => self.merged.get().is_some(),
+        }
+    }
+
     /// The bounding sphere views are fitted to: the merged mesh's where the scene renders it,
     /// else the instances' (computed without merging, see [`Instances::world_bounding_sphere`]).
     pub fn world_bounding_sphere(&self) -> Option<crate::mesh::BoundingSphere> {
@@ -183,18 +193,12 @@ impl InstancedScene {
         }
     }
 
-    /// Ray queries on the scene (see [`crate::query`]); a shared scene merges its instances on
-    /// first use.
+    /// Ray queries on the scene (see [`crate::query`]): the merged mesh's answers, for a
+    /// shared scene through its shared BVH, without merging.
     pub fn ray_query(&self) -> Result<&RayQuery> {
         match &self.traced {
             Traced::Merged { scene, .. } => Ok(scene.ray_query()),
-            Traced::Shared(_) => {
-                if let Some(q) = self.rays.get() {
-                    return Ok(q);
-                }
-                let q = RayQuery::new(self.mesh()?);
-                Ok(self.rays.get_or_init(|| q))
-            }
+            Traced::Shared(bvh) => Ok(self.rays.get_or_init(|| RayQuery::shared(bvh.clone()))),
         }
     }
 
@@ -206,7 +210,7 @@ impl InstancedScene {
         };
         // As `Scene::render`, in the merged mesh's frame.
         let query = || self.ray_query();
-        crate::scene::render_view(bvh, bvh.frame(), self.requested, query, camera, opts)
+        crate::scene::render_view(&**bvh, bvh.frame(), self.requested, query, camera, opts)
     }
 
     /// Renders one view and computes the requested surface outputs from it.

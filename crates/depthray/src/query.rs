@@ -29,15 +29,22 @@ use crate::geom::{DVec3, Vec3};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
 use crate::methods::bvh::Bvh;
+use crate::methods::instanced_bvh::SharedBvh;
 use std::sync::Arc;
 
 /// Rays per parallel task.
 const TASK: usize = 1024;
 
-/// A mesh and its BVH, for ray queries.
+/// What ray queries trace: a mesh and its BVH, or a scene of instances sharing geometry
+/// (traced as its merged mesh, bit for bit, without merging: see
+/// [`crate::methods::instanced_bvh`]).
 pub struct RayQuery {
-    mesh: Arc<Mesh>,
-    bvh: Bvh,
+    target: Target,
+}
+
+enum Target {
+    Mesh { mesh: Arc<Mesh>, bvh: Arc<Bvh> },
+    Shared(Arc<SharedBvh>),
 }
 
 /// What [`RayQuery::cast`] returns, one entry per ray.
@@ -63,12 +70,31 @@ struct LocalRay {
 impl RayQuery {
     /// Builds the BVH of `mesh`.
     pub fn new(mesh: Arc<Mesh>) -> RayQuery {
-        let bvh = Bvh::build(&mesh);
-        RayQuery { mesh, bvh }
+        let bvh = Arc::new(Bvh::build(&mesh));
+        RayQuery::with_bvh(mesh, bvh)
     }
 
-    pub fn mesh(&self) -> &Arc<Mesh> {
-        &self.mesh
+    /// Queries through a BVH already built for `mesh` (`Bvh::build(&mesh)`, as the `bvh`
+    /// method holds it).
+    pub fn with_bvh(mesh: Arc<Mesh>, bvh: Arc<Bvh>) -> RayQuery {
+        RayQuery {
+            target: Target::Mesh { mesh, bvh },
+        }
+    }
+
+    /// Queries on a scene of shared instances: the merged mesh's answers, bit for bit.
+    pub fn shared(scene: Arc<SharedBvh>) -> RayQuery {
+        RayQuery {
+            target: Target::Shared(scene),
+        }
+    }
+
+    /// The frame rays are traced in.
+    fn frame(&self) -> &Frame {
+        match &self.target {
+            Target::Mesh { mesh, .. } => mesh.frame(),
+            Target::Shared(s) => s.frame(),
+        }
     }
 
     /// The nearest hit of every ray with `t_min <= t <= t_max`.
@@ -101,29 +127,54 @@ impl RayQuery {
                 let (lo, hi) = local_bounds(rays, t_min, t_max);
                 let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
                 let mut hits = vec![Hit::NONE; rays.len()];
-                let mut at = vec![0; rays.len()];
-                self.bvh
-                    .nearest_single(&plain, &lo, &hi, &mut hits, &mut at);
-                let traced = self.mesh.world_is_traced();
-                for (i, h) in hits.iter().enumerate() {
-                    if !h.is_hit() {
-                        continue;
+                match &self.target {
+                    Target::Mesh { mesh, bvh } => {
+                        let mut at = vec![0; rays.len()];
+                        bvh.nearest_single(&plain, &lo, &hi, &mut hits, &mut at);
+                        let traced = mesh.world_is_traced();
+                        for (i, h) in hits.iter().enumerate() {
+                            if !h.is_hit() {
+                                continue;
+                            }
+                            // The hit's corners from its leaf record (just read by the
+                            // traversal, so in cache; the mesh's own arrays cost cache misses
+                            // per hit on big meshes): the same f32 corners as `Mesh::corners`.
+                            let p = &bvh.tris[at[i] as usize].p;
+                            let c =
+                                [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
+                            let world = if traced {
+                                c.map(|v| v.as_f64())
+                            } else {
+                                mesh.world_corners(h.triangle as usize)
+                            };
+                            store(
+                                &rays[i],
+                                h,
+                                c,
+                                world,
+                                (&mut t[i], &mut id[i]),
+                                &mut uv[i],
+                                &mut normal[i],
+                            );
+                        }
                     }
-                    t[i] = (h.t as f64 * rays[i].scale) as f32;
-                    id[i] = h.triangle as i32;
-                    // The hit's corners from its leaf record (just read by the traversal, so in
-                    // cache; the mesh's own arrays cost cache misses per hit on big meshes): the
-                    // same f32 corners as `Mesh::corners`.
-                    let p = &self.bvh.tris[at[i] as usize].p;
-                    let c = [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
-                    if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(c[0], c[1], c[2]) {
-                        uv[i] = b;
+                    Target::Shared(scene) => {
+                        scene.nearest_single(&plain, &lo, &hi, &mut hits);
+                        for (i, h) in hits.iter().enumerate() {
+                            if h.is_hit() {
+                                let (c, world) = scene.triangle(h.triangle);
+                                store(
+                                    &rays[i],
+                                    h,
+                                    c,
+                                    world,
+                                    (&mut t[i], &mut id[i]),
+                                    &mut uv[i],
+                                    &mut normal[i],
+                                );
+                            }
+                        }
                     }
-                    normal[i] = if traced {
-                        unit_normal(c.map(|v| v.as_f64()), c)
-                    } else {
-                        self.normal(h.triangle as usize)
-                    };
                 }
             },
         )?;
@@ -147,7 +198,10 @@ impl RayQuery {
             |rays, out| {
                 let (lo, hi) = local_bounds(rays, t_min, t_max);
                 let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                self.bvh.any_hit_single(&plain, &lo, &hi, out);
+                match &self.target {
+                    Target::Mesh { bvh, .. } => bvh.any_hit_single(&plain, &lo, &hi, out),
+                    Target::Shared(scene) => scene.any_hit_single(&plain, &lo, &hi, out),
+                }
             },
         )?;
         Ok(out)
@@ -166,7 +220,10 @@ impl RayQuery {
             out.par_chunks_mut(TASK),
             |rays, out| {
                 let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                self.bvh.count_hits_single(&plain, out);
+                match &self.target {
+                    Target::Mesh { bvh, .. } => bvh.count_hits_single(&plain, out),
+                    Target::Shared(scene) => scene.count_hits_single(&plain, out),
+                }
             },
         )?;
         Ok(out)
@@ -193,7 +250,7 @@ impl RayQuery {
         }
         check_finite("origins", origins)?;
         check_finite("directions", directions)?;
-        let frame = *self.mesh.frame();
+        let frame = *self.frame();
         let n = origins.len();
         let bad = outs
             .enumerate()
@@ -232,11 +289,25 @@ impl RayQuery {
         }
         Ok(votes.into_iter().map(|v| v >= 2).collect())
     }
+}
 
-    /// The unit geometric normal of triangle `i` in world coordinates.
-    fn normal(&self, i: usize) -> [f32; 3] {
-        unit_normal(self.mesh.world_corners(i), self.mesh.corners(i))
+/// Writes a hit's world `t`, triangle, barycentrics (of the traced corners `c`) and unit normal
+/// (of the world corners `world`).
+fn store(
+    ray: &LocalRay,
+    h: &Hit,
+    c: [Vec3; 3],
+    world: [DVec3; 3],
+    (t, id): (&mut f32, &mut i32),
+    uv: &mut [f32; 2],
+    normal: &mut [f32; 3],
+) {
+    *t = (h.t as f64 * ray.scale) as f32;
+    *id = h.triangle as i32;
+    if let Some(b) = PreparedRay::new(&ray.ray).barycentrics(c[0], c[1], c[2]) {
+        *uv = b;
     }
+    *normal = unit_normal(world, c);
 }
 
 /// The unit normal of the triangle with world corners `w`; where their product under- or
@@ -378,14 +449,15 @@ mod tests {
 
     #[test]
     fn ray_at_known_distance_with_normal_and_barycentrics() {
-        let q = RayQuery::new(Arc::new(unit_cube()));
+        let cube = Arc::new(unit_cube());
+        let q = RayQuery::new(cube.clone());
         let hits = q
             .cast(&[[0.1, 0.2, -5.0]], &[[0.0, 0.0, 2.0]], 0.0, f64::INFINITY)
             .unwrap();
         assert_eq!(hits.t[0], 2.25); // z = -0.5 at t = 4.5 / 2
         assert_eq!(hits.normal[0], [0.0, 0.0, -1.0]);
         let id = hits.triangle[0] as usize;
-        let [p0, p1, p2] = q.mesh().world_corners(id);
+        let [p0, p1, p2] = cube.world_corners(id);
         let [u, v] = hits.uv[0].map(|x| x as f64);
         let p = p0 * (1.0 - u - v) + p1 * u + p2 * v;
         assert!((p - DVec3::new(0.1, 0.2, -0.5)).length() < 1e-6, "{p:?}");

@@ -42,14 +42,18 @@ impl Scene {
         let start = Instant::now();
         let requested = method;
         let method = method.resolve(mesh.num_triangles(), plan);
-        let renderer = method.renderer(mesh.clone(), plan);
+        let (renderer, bvh) = method.prepare(mesh.clone(), plan);
+        let rays = std::sync::OnceLock::new();
+        if let Some(bvh) = bvh {
+            let _ = rays.set(crate::query::RayQuery::with_bvh(mesh.clone(), bvh));
+        }
         Ok(Scene {
             mesh,
             method,
             requested,
             renderer,
             build_s: start.elapsed().as_secs_f64(),
-            rays: std::sync::OnceLock::new(),
+            rays,
         })
     }
 
@@ -57,8 +61,9 @@ impl Scene {
         &self.mesh
     }
 
-    /// Ray queries on the scene's mesh (see [`crate::query`]), whatever its method: the BVH
-    /// they need is built once, on first use, by whichever thread asks first.
+    /// Ray queries on the scene's mesh (see [`crate::query`]), whatever its method: through
+    /// the `bvh` method's own BVH, or for other methods a BVH built once, on first use, by
+    /// whichever thread asks first.
     pub fn ray_query(&self) -> &crate::query::RayQuery {
         self.rays
             .get_or_init(|| crate::query::RayQuery::new(self.mesh.clone()))
@@ -167,7 +172,7 @@ pub(crate) fn render_view<'a>(
 /// projection (`raster`, `enhanced`, `enhanced-fast`, `zbuffer-naive`) refuse, `auto` uses the
 /// ray query whatever it resolved to, and depth is `distance` only; a clipped pinhole view is
 /// traced this way whatever the scene's method. `requested` is the method asked for; `query`
-/// gives the ray query of the scene's (merged) mesh, asked for only when the camera is
+/// gives the scene's ray query, asked for only when the camera is
 /// accepted.
 fn render_by_rays<'a>(
     requested: Method,
@@ -217,4 +222,30 @@ fn render_by_rays<'a>(
         ..Stats::default()
     };
     Ok(Rendered { image, stats })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A `bvh` scene's ray queries run through the method's own BVH (one build, one copy in
+    /// memory): the query exists as soon as the scene does. Other methods build it on demand.
+    #[test]
+    fn bvh_scenes_share_their_bvh_with_ray_queries() {
+        let mesh = Arc::new(crate::test_util::icosphere(2, 1.0));
+        let s = Scene::new(mesh.clone(), Method::Bvh).unwrap();
+        assert!(s.rays.get().is_some());
+        let hits = s
+            .ray_query()
+            .cast(&[[0.0, 0.0, -3.0]], &[[0.0, 0.0, 1.0]], 0.0, f64::INFINITY)
+            .unwrap();
+        assert!(hits.triangle[0] >= 0);
+        let n = Scene::new(mesh, Method::Naive).unwrap();
+        assert!(n.rays.get().is_none());
+        let again = n
+            .ray_query()
+            .cast(&[[0.0, 0.0, -3.0]], &[[0.0, 0.0, 1.0]], 0.0, f64::INFINITY)
+            .unwrap();
+        assert_eq!(hits, again);
+    }
 }

@@ -357,7 +357,7 @@ fn projecting_methods_refuse_a_merge_over_the_limit() {
     assert!(auto.is_shared());
 }
 
-/// A panoramic camera renders a shared scene through the merged mesh's ray query: the merged
+/// A panoramic camera renders a shared scene through its ray queries: the merged
 /// scene's image; a pinhole-only method refuses it by name.
 #[test]
 fn panoramic_cameras_render_shared_scenes_like_the_merged_mesh() {
@@ -397,4 +397,110 @@ fn panoramic_cameras_render_shared_scenes_like_the_merged_mesh() {
     let raster = InstancedScene::new(instances, Method::Raster, Plan::default()).unwrap();
     let e = raster.render(&cam, &opts).unwrap_err().to_string();
     assert!(e.contains("raster") && e.contains("pinhole"), "{e}");
+}
+
+/// Ray queries on a shared scene answer as the merged mesh's (nearest hit with `t`, id,
+/// barycentrics and normal bit for bit; occlusion within intervals; hit counts; inside tests),
+/// and a clipped view renders like the merged scene's, all without making the merged mesh.
+#[test]
+fn ray_queries_on_shared_scenes_equal_the_merged_mesh_without_merging() {
+    let sphere = Arc::new(perturbed_icosphere(2, 0.5, 0.15));
+    let cube = Arc::new(unit_cube());
+    let near = vec![
+        inst(&sphere, Transform::IDENTITY),
+        inst(&cube, placed(1, 30.0, 0.7, [1.2, 0.1, -0.3])),
+        inst(&sphere, placed(0, 75.0, 1.3, [-1.0, 0.4, 0.2])),
+        inst(&sphere, Transform::IDENTITY),
+        inst(&cube, placed(2, 10.0, -0.4, [0.0, 0.8, 0.3])),
+    ];
+    let far = (0..3)
+        .map(|k| {
+            inst(
+                &cube,
+                placed(
+                    k % 3,
+                    25.0 * k as f64,
+                    1e-3,
+                    [3e4 + k as f64 * 2e-3, 0.0, 1e4],
+                ),
+            )
+        })
+        .collect();
+    for items in [near, far] {
+        let instances = Instances::new(items).unwrap();
+        let (merged, _) = instances.merged().unwrap();
+        let shared = InstancedScene::new(instances, Method::Bvh, Plan::default()).unwrap();
+        assert!(shared.is_shared());
+        let want = depthray::query::RayQuery::new(merged.clone());
+        let got = shared.ray_query().unwrap();
+        let (lo, hi) = merged.world_bounds().unwrap();
+        let c = (lo + hi) * 0.5;
+        let r = (hi - lo).length();
+        let h = |k: u64| depthray::test_util::hash01(k);
+        let in_box = |x: f64, y: f64, z: f64| {
+            DVec3::new(
+                lo.x + (hi.x - lo.x) * x,
+                lo.y + (hi.y - lo.y) * y,
+                lo.z + (hi.z - lo.z) * z,
+            )
+        };
+        let mut origins = Vec::new();
+        let mut dirs = Vec::new();
+        for k in 0..4000u64 {
+            let s = DVec3::new(h(6 * k) - 0.5, h(6 * k + 1) - 0.5, h(6 * k + 2) - 0.5);
+            let target = in_box(h(6 * k + 3), h(6 * k + 4), h(6 * k + 5));
+            // Half from a sphere around the scene, half from inside its box.
+            let o = if k % 2 == 0 {
+                c + s.normalized() * r
+            } else {
+                in_box(h(6 * k + 5), h(6 * k + 3), h(6 * k + 4))
+            };
+            origins.push(o.to_array());
+            dirs.push((target - o).to_array());
+        }
+        let inf = f64::INFINITY;
+        let a = got.cast(&origins, &dirs, 0.0, inf).unwrap();
+        let e = want.cast(&origins, &dirs, 0.0, inf).unwrap();
+        assert_eq!(a.triangle, e.triangle);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.t), bits(&e.t));
+        assert_eq!(format!("{:?}", a.uv), format!("{:?}", e.uv));
+        assert_eq!(format!("{:?}", a.normal), format!("{:?}", e.normal));
+        let hit = a.triangle.iter().filter(|&&t| t >= 0).count();
+        assert!(hit > 1000, "{hit} hits");
+        // An interval that cuts every scene in two: the far part only.
+        let mid =
+            a.t.iter()
+                .filter(|t| t.is_finite())
+                .fold(0.0f64, |m, &t| m.max(t as f64))
+                / 2.0;
+        let a2 = got.cast(&origins, &dirs, mid, inf).unwrap();
+        let e2 = want.cast(&origins, &dirs, mid, inf).unwrap();
+        assert_eq!((bits(&a2.t), a2.triangle), (bits(&e2.t), e2.triangle));
+        for t_max in [mid, inf] {
+            assert_eq!(
+                got.occluded(&origins, &dirs, 0.0, t_max).unwrap(),
+                want.occluded(&origins, &dirs, 0.0, t_max).unwrap()
+            );
+        }
+        let counts = got.count_intersections(&origins, &dirs).unwrap();
+        assert_eq!(counts, want.count_intersections(&origins, &dirs).unwrap());
+        assert!(counts.iter().any(|&n| n >= 4));
+        assert_eq!(
+            got.contains(&origins).unwrap(),
+            want.contains(&origins).unwrap()
+        );
+        // A clipped view goes through the same queries.
+        let cam = views(&merged, 32)[0].with_clip(0.0, r * 0.9).unwrap();
+        let opts = RenderOptions::default();
+        let img = shared.render(&cam, &opts).unwrap().image;
+        let expect = Scene::new(merged.clone(), Method::Naive)
+            .unwrap()
+            .render(&cam, &opts)
+            .unwrap()
+            .image;
+        assert_eq!(bits(&img.depth), bits(&expect.depth));
+        assert_eq!(img.triangle_id, expect.triangle_id);
+        assert!(!shared.has_merged(), "a ray query made the merged mesh");
+    }
 }

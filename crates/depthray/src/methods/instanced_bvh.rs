@@ -290,15 +290,21 @@ impl SharedBvh {
         (self.scene_corners(m, &it.mesh, local), world)
     }
 
-    /// The nearest hit of a scene-frame ray (merged triangle id), counting in `c` with `STATS`.
+    /// The hit `seek` asks for along a scene-frame ray (merged triangle ids) among the hits at
+    /// `t_lo <= t <= t_hi`, counting in `c` with `STATS`.
     #[inline(always)]
-    fn nearest<const STATS: bool>(&self, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
-        let mut best = Hit::NONE;
+    fn trace<const STATS: bool>(
+        &self,
+        ray: &Ray,
+        seek: &mut Seeker,
+        stacks: &mut Stacks,
+        c: &mut Counters,
+    ) {
         if STATS {
             c.rays += 1;
         }
         if self.top.is_empty() {
-            return best;
+            return;
         }
         let pr = PreparedRay::new(ray);
         let o = ray.origin.to_array();
@@ -308,11 +314,11 @@ impl SharedBvh {
         let (top_stack, low) = stacks;
         top_stack.clear();
         let root = &self.top[0];
-        if let Some(t) = enters(&root.lo, &root.hi, pad, &o, &inv, f32::INFINITY) {
+        if let Some(t) = enters(&root.lo, &root.hi, pad, &o, &inv, seek.limit()) {
             top_stack.push((0, t));
         }
         while let Some((node, t_near)) = top_stack.pop() {
-            if t_near > best.t * T_SLACK {
+            if seek.done || t_near > seek.limit() {
                 continue;
             }
             let n = &self.top[node as usize];
@@ -320,10 +326,10 @@ impl SharedBvh {
                 c.nodes_visited += 1;
             }
             if n.a & TOP_LEAF != 0 {
-                self.instance::<STATS>(n.a & !TOP_LEAF, ray, &pr, pad_s, &mut best, low, c);
+                self.instance::<STATS>(n.a & !TOP_LEAF, ray, &pr, pad_s, seek, low, c);
                 continue;
             }
-            let limit = best.t * T_SLACK;
+            let limit = seek.limit();
             let (ca, cb) = (&self.top[n.a as usize], &self.top[n.b as usize]);
             if STATS {
                 c.bbox_tests += 2;
@@ -344,10 +350,9 @@ impl SharedBvh {
                 (None, None) => {}
             }
         }
-        best
     }
 
-    /// Descends instance `k`'s mesh BVH with the ray mapped into the mesh's frame.
+    /// The lower level of [`SharedBvh::trace`]: the ray through instance `k`'s mesh BVH.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn instance<const STATS: bool>(
@@ -356,7 +361,7 @@ impl SharedBvh {
         ray: &Ray,
         pr: &PreparedRay,
         pad_s: f64,
-        best: &mut Hit,
+        seek: &mut Seeker,
         stack: &mut Vec<(u32, f32)>,
         c: &mut Counters,
     ) {
@@ -367,6 +372,7 @@ impl SharedBvh {
         if bvh.nodes.is_empty() {
             return;
         }
+        // The ray in the mesh's frame, in f64 then rounded once (see the module docs, point 3).
         let a = &p.mesh_from_scene;
         let (os, ds) = (ray.origin.as_f64(), ray.dir.as_f64());
         let map = |v: DVec3, w: f64| {
@@ -379,7 +385,7 @@ impl SharedBvh {
         stack.clear();
         stack.push((0, 0.0));
         while let Some((code, t_near)) = stack.pop() {
-            if t_near > best.t * T_SLACK {
+            if seek.done || t_near > seek.limit() {
                 continue;
             }
             if STATS {
@@ -392,9 +398,12 @@ impl SharedBvh {
                     }
                     let [p0, p1, p2] = self.scene_corners(&it.world_from_mesh, &sm.mesh, tri.index);
                     if let Some(t) = pr.intersect(p0, p1, p2) {
-                        let updated = best.update(t, p.first + tri.index);
+                        let updated = seek.offer(t, p.first + tri.index);
                         if STATS {
                             c.depth_updates += updated as u64;
+                        }
+                        if seek.done {
+                            return;
                         }
                     }
                 }
@@ -404,14 +413,14 @@ impl SharedBvh {
             if STATS {
                 c.bbox_tests += node.child.iter().filter(|&&k| k != 0).count() as u64;
             }
-            let (mut mask, tn) = children(node, pad, &o, &inv, best.t * T_SLACK);
+            let (mut mask, tn) = children(node, pad, &o, &inv, seek.limit());
+            // Push the entered children farthest first, so the nearest is popped first.
             let mut order = [(0.0f32, 0u32); WIDTH];
             let mut len = 0;
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 let t = tn[lane];
-                // Insertion sort, descending by entry: the nearest is pushed last.
                 let mut j = len;
                 while j > 0 && order[j - 1].0 < t {
                     order[j] = order[j - 1];
@@ -426,11 +435,104 @@ impl SharedBvh {
 
     /// The nearest hit of each scene-frame ray (merged triangle ids), on the calling thread.
     pub fn nearest_rays(&self, rays: &[Ray]) -> Vec<Hit> {
+        let n = rays.len();
+        let mut out = vec![Hit::NONE; n];
+        self.nearest_single(rays, &vec![0.0; n], &vec![f32::INFINITY; n], &mut out);
+        out
+    }
+
+    /// The nearest hit of each scene-frame ray with `t_lo[i] <= t <= t_hi[i]` (merged
+    /// triangle ids: the merged mesh's hit bit for bit), one ray at a time on the calling
+    /// thread. All slices have one entry per ray.
+    pub fn nearest_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) {
+        let n = rays.len();
+        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
-        let mut c = Counters::default();
-        rays.iter()
-            .map(|r| nearest_plain(self, r, &mut stacks, &mut c))
-            .collect()
+        for i in 0..n {
+            out[i] = seek_plain(self, &rays[i], Seek::Nearest, t_lo[i], t_hi[i], &mut stacks).best;
+        }
+    }
+
+    /// Whether each scene-frame ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at
+    /// the first hit).
+    pub fn any_hit_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) {
+        let n = rays.len();
+        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
+        let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
+        for i in 0..n {
+            out[i] = seek_plain(self, &rays[i], Seek::Any, t_lo[i], t_hi[i], &mut stacks).done;
+        }
+    }
+
+    /// How many triangles of the scene each scene-frame ray hits at `t > 0`, counted as the
+    /// merged mesh's [`Bvh::count_hits_single`] counts them.
+    pub fn count_hits_single(&self, rays: &[Ray], out: &mut [u32]) {
+        assert!(out.len() == rays.len());
+        let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
+        for (o, r) in out.iter_mut().zip(rays) {
+            *o = seek_plain(self, r, Seek::All, 0.0, f32::INFINITY, &mut stacks).count;
+        }
+    }
+}
+
+/// What a traversal looks for: the nearest hit, any hit, or every hit (counted).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Seek {
+    Nearest,
+    Any,
+    All,
+}
+
+/// A traversal's state: what it seeks within `[t_lo, t_hi]` and what it found.
+struct Seeker {
+    seek: Seek,
+    t_lo: f32,
+    t_hi: f32,
+    best: Hit,
+    count: u32,
+    /// Set by the first hit of [`Seek::Any`]: nothing more to find.
+    done: bool,
+}
+
+impl Seeker {
+    fn new(seek: Seek, t_lo: f32, t_hi: f32) -> Seeker {
+        Seeker {
+            seek,
+            t_lo,
+            t_hi,
+            best: Hit::NONE,
+            count: 0,
+            done: false,
+        }
+    }
+
+    /// Boxes entered beyond this cannot hold a hit sought (see the module docs, point 4).
+    #[inline(always)]
+    fn limit(&self) -> f32 {
+        match self.seek {
+            Seek::Nearest => self.best.t.min(self.t_hi) * T_SLACK,
+            Seek::Any | Seek::All => self.t_hi * T_SLACK,
+        }
+    }
+
+    /// Takes the hit of triangle `id` at `t`; whether it changed the answer.
+    #[inline(always)]
+    fn offer(&mut self, t: f32, id: u32) -> bool {
+        if t < self.t_lo || t > self.t_hi {
+            return false;
+        }
+        match self.seek {
+            Seek::Nearest => self.best.update(t, id),
+            Seek::Any => {
+                self.best = Hit { t, triangle: id };
+                self.done = true;
+                true
+            }
+            Seek::All => {
+                self.count += 1;
+                true
+            }
+        }
     }
 }
 
@@ -458,13 +560,25 @@ type Stacks = (Vec<(u32, f32)>, Vec<(u32, f32)>);
 
 crate::simd_dispatch! {
     fn nearest_plain(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
-        bvh.nearest::<false>(ray, stacks, c)
+        let mut seek = Seeker::new(Seek::Nearest, 0.0, f32::INFINITY);
+        bvh.trace::<false>(ray, &mut seek, stacks, c);
+        seek.best
     }
 }
 
 crate::simd_dispatch! {
     fn nearest_stats(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
-        bvh.nearest::<true>(ray, stacks, c)
+        let mut seek = Seeker::new(Seek::Nearest, 0.0, f32::INFINITY);
+        bvh.trace::<true>(ray, &mut seek, stacks, c);
+        seek.best
+    }
+}
+
+crate::simd_dispatch! {
+    fn seek_plain(bvh: &SharedBvh, ray: &Ray, seek: Seek, t_lo: f32, t_hi: f32, stacks: &mut Stacks) -> Seeker {
+        let mut s = Seeker::new(seek, t_lo, t_hi);
+        bvh.trace::<false>(ray, &mut s, stacks, &mut Counters::default());
+        s
     }
 }
 

@@ -88,15 +88,30 @@ impl Method {
     /// A renderer of this method prepared for `mesh`, `auto` resolved for `plan` (per-mesh
     /// work, such as a BVH build, happens here).
     pub fn renderer(self, mesh: Arc<Mesh>, plan: &Plan) -> Box<dyn Renderer> {
-        match self.resolve(mesh.num_triangles(), plan) {
+        self.prepare(mesh, plan).0
+    }
+
+    /// [`Method::renderer`], with the BVH the renderer traces where it has one (`bvh`), for
+    /// ray queries to share rather than build again.
+    pub fn prepare(
+        self,
+        mesh: Arc<Mesh>,
+        plan: &Plan,
+    ) -> (Box<dyn Renderer>, Option<Arc<bvh::Bvh>>) {
+        let r: Box<dyn Renderer> = match self.resolve(mesh.num_triangles(), plan) {
             Method::Auto => unreachable!("resolve never returns auto"),
             Method::Naive => Box::new(naive::Naive::new(mesh)),
             Method::Enhanced => Box::new(enhanced::Enhanced::new(mesh)),
             Method::EnhancedFast => Box::new(enhanced_fast::EnhancedFast::new(mesh)),
             Method::ZbufferNaive => Box::new(zbuffer_naive::ZbufferNaive::new(mesh)),
             Method::Raster => Box::new(raster::Raster::for_plan(mesh, plan)),
-            Method::Bvh => Box::new(bvh::BvhMethod::new(mesh)),
-        }
+            Method::Bvh => {
+                let m = bvh::BvhMethod::new(mesh);
+                let tree = m.bvh().clone();
+                return (Box::new(m), Some(tree));
+            }
+        };
+        (r, None)
     }
 
     /// Whether the method gives `naive`'s image bit for bit ([`Exactness::Bitwise`]).

@@ -57,17 +57,20 @@ use crate::simd::prefetch;
 
 /// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
 pub struct BvhMethod {
-    bvh: Bvh,
+    bvh: Arc<Bvh>,
 }
 
 impl BvhMethod {
     pub fn new(mesh: Arc<Mesh>) -> BvhMethod {
-        BvhMethod {
-            bvh: Bvh::build(&mesh),
-        }
+        BvhMethod::with_bvh(Arc::new(Bvh::build(&mesh)))
     }
 
-    pub fn bvh(&self) -> &Bvh {
+    /// The method over a BVH built for its mesh, which others (ray queries) may hold too.
+    pub fn with_bvh(bvh: Arc<Bvh>) -> BvhMethod {
+        BvhMethod { bvh }
+    }
+
+    pub fn bvh(&self) -> &Arc<Bvh> {
         &self.bvh
     }
 }
