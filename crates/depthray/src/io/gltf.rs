@@ -6,6 +6,8 @@
 //! Buffers come from the GLB's binary chunk, `data:` URIs (base64) or files beside the
 //! `.gltf`. Every accessor read is checked against its buffer view and buffer first, so a
 //! truncated or short buffer is an error naming the file and the accessor, never a panic.
+//! Sparse accessors (with or without a base view) are read with their substitutions, whose
+//! indices are checked to increase and stay in range first.
 //! Errors also name the node for a non-finite or singular transform and the mesh for
 //! non-triangle primitives. Materials, textures, skins and morph targets are ignored.
 
@@ -145,38 +147,112 @@ fn buffer_data(path: &Path, gltf: &gltf::Gltf, b: &gltf::Buffer) -> Result<Vec<u
     Ok(data)
 }
 
-/// Checks that every element of `a` lies inside its buffer view and buffer.
+/// Checks that every element of `a` lies inside its buffer view and buffer, and for a sparse
+/// accessor its substitutions too (see [`check_sparse`]).
 fn check_accessor(path: &Path, a: &gltf::Accessor, buffers: &[Vec<u8>]) -> Result<()> {
     let fail = |m: String| Error::parse(path, None, format!("accessor {}: {m}", a.index()));
-    if a.sparse().is_some() {
-        return Err(fail("sparse accessors are not supported".into()));
+    let elem = a.size();
+    match (a.view(), a.sparse()) {
+        (Some(view), _) => check_range(&fail, &view, a.offset(), a.count(), elem, buffers, "")?,
+        // A sparse accessor without a view starts from zeros.
+        (None, Some(_)) => {}
+        (None, None) => return Err(fail("has no buffer view".into())),
     }
-    let view = a.view().ok_or_else(|| fail("has no buffer view".into()))?;
+    if let Some(sparse) = a.sparse() {
+        check_sparse(&fail, a.count(), &sparse, elem, buffers)?;
+    }
+    Ok(())
+}
+
+/// Checks that `count` elements of `elem` bytes from `offset` in `view` (at the view's stride)
+/// lie inside the view and the view inside its buffer; `what` names the array in errors.
+fn check_range(
+    fail: &impl Fn(String) -> Error,
+    view: &gltf::buffer::View,
+    offset: usize,
+    count: usize,
+    elem: usize,
+    buffers: &[Vec<u8>],
+    what: &str,
+) -> Result<()> {
     let buf = &buffers[view.buffer().index()];
     let view_end = view.offset().checked_add(view.length());
     if view_end.is_none_or(|e| e > buf.len()) {
         return Err(fail(format!(
-            "its buffer view ({} bytes at {}) runs past its buffer of {} bytes",
+            "{what}its buffer view ({} bytes at {}) runs past its buffer of {} bytes",
             view.length(),
             view.offset(),
             buf.len()
         )));
     }
-    let elem = a.size();
     let stride = view.stride().unwrap_or(elem);
-    let need = match a.count() {
+    let need = match count {
         0 => Some(0),
         n => (n - 1)
             .checked_mul(stride)
             .and_then(|x| x.checked_add(elem))
-            .and_then(|x| x.checked_add(a.offset())),
+            .and_then(|x| x.checked_add(offset)),
     };
     if need.is_none_or(|n| n > view.length()) {
         return Err(fail(format!(
-            "{} elements of {elem} bytes do not fit its buffer view of {} bytes",
-            a.count(),
+            "{what}{count} elements of {elem} bytes do not fit its buffer view of {} bytes",
             view.length()
         )));
+    }
+    Ok(())
+}
+
+/// Checks a sparse accessor's substitutions (glTF 2.0, 3.6.2.3): at least one and at most the
+/// accessor's `count`, index and value arrays inside their views and buffers, indices strictly
+/// increasing and below `count`. The reader applies an index only where it meets the element
+/// it is at, so out-of-order or out-of-range indices would be skipped without a word.
+fn check_sparse(
+    fail: &impl Fn(String) -> Error,
+    count: usize,
+    sparse: &gltf::accessor::sparse::Sparse,
+    elem: usize,
+    buffers: &[Vec<u8>],
+) -> Result<()> {
+    let n = sparse.count();
+    if n == 0 || n > count || count == 0 {
+        return Err(fail(format!(
+            "sparse: {n} substitutions for {count} elements (1 to {count} allowed)"
+        )));
+    }
+    let (idx, values) = (sparse.indices(), sparse.values());
+    let size = idx.index_type().size();
+    let view = idx.view();
+    check_range(
+        fail,
+        &view,
+        idx.offset(),
+        n,
+        size,
+        buffers,
+        "sparse indices: ",
+    )?;
+    check_range(
+        fail,
+        &values.view(),
+        values.offset(),
+        n,
+        elem,
+        buffers,
+        "sparse values: ",
+    )?;
+    let buf = &buffers[view.buffer().index()];
+    let stride = view.stride().unwrap_or(size);
+    let start = view.offset() + idx.offset();
+    let mut last: Option<u64> = None;
+    for k in 0..n {
+        let b = &buf[start + k * stride..start + k * stride + size];
+        let i = b.iter().rev().fold(0u64, |v, &x| v << 8 | x as u64);
+        if i >= count as u64 || last.is_some_and(|l| i <= l) {
+            return Err(fail(format!(
+                "sparse index {k} is {i}: indices must increase strictly and stay below {count}"
+            )));
+        }
+        last = Some(i);
     }
     Ok(())
 }
@@ -281,6 +357,67 @@ mod tests {
             "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],
             "buffers":[{{"byteLength":42,"uri":"data:application/octet-stream;base64,{b64}"}}]}}"#
         )
+    }
+
+    /// A glTF whose POSITION accessor is sparse: two substitutions at `idx` with the values
+    /// (2, 0, 0) and (0, 3, 0), over the base (0, 0, 0), (1, 0, 0), (0, 1, 0) or, without
+    /// `base`, over zeros; `values_len` is the byte length of the values' view (24 in full).
+    fn gltf_sparse(base: bool, idx: [u16; 2], values_len: usize) -> String {
+        let mut bytes = Vec::new();
+        let f32s = |b: &mut Vec<u8>, v: &[f32]| v.iter().for_each(|c| b.extend(c.to_le_bytes()));
+        f32s(&mut bytes, &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        for i in [0u16, 1, 2, idx[0], idx[1], 0] {
+            bytes.extend(i.to_le_bytes());
+        }
+        f32s(&mut bytes, &[2.0, 0.0, 0.0, 0.0, 3.0, 0.0]);
+        let b64 = base64::engine::general_purpose::STANDARD.encode(&bytes);
+        let view = if base { r#""bufferView":0,"# } else { "" };
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+            "nodes":[{{"mesh":0}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+            "accessors":[
+              {{{view}"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[2,3,0],
+                "sparse":{{"count":2,"indices":{{"bufferView":2,"componentType":5123}},
+                           "values":{{"bufferView":3}}}}}},
+              {{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}},
+              {{"buffer":0,"byteOffset":42,"byteLength":4}},{{"buffer":0,"byteOffset":48,"byteLength":{values_len}}}],
+            "buffers":[{{"byteLength":72,"uri":"data:application/octet-stream;base64,{b64}"}}]}}"#
+        )
+    }
+
+    #[test]
+    fn sparse_accessors_substitute_their_values() {
+        let mut r = LoadReport::default();
+        let p = Path::new("sparse.gltf");
+        for base in [true, false] {
+            let text = gltf_sparse(base, [1, 2], 24);
+            let out = parse_scene(p, text.as_bytes(), &mut r).unwrap();
+            let m = &out[0].1.mesh;
+            let got: Vec<[f64; 3]> = (0..3)
+                .map(|i| m.world_positions().get(i).to_array())
+                .collect();
+            assert_eq!(
+                got,
+                [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 3.0, 0.0]],
+                "base {base}"
+            );
+        }
+        for (idx, len, want) in [
+            ([2, 1], 24, "increase strictly"),
+            ([1, 3], 24, "below 3"),
+            ([1, 2], 12, "sparse values"),
+        ] {
+            let text = gltf_sparse(true, idx, len);
+            let e = parse_scene(p, text.as_bytes(), &mut r)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("sparse.gltf") && e.contains("accessor 0") && e.contains(want),
+                "{e}"
+            );
+        }
     }
 
     const SCALE2: &str = "[2,0,0,0, 0,2,0,0, 0,0,2,0, 0,0,5,1]";
