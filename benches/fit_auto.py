@@ -7,6 +7,8 @@ For `bvh` and for `raster`, the time per view of every job at the largest thread
 run given: several runs average out the noise of a shared machine) is fitted
 as `a*T + b*P + c*min(T, P)` (T triangles, P pixels), by least squares on the relative error
 (each row divided by its measured time); the BVH build per triangle is the median over the jobs.
+Jobs that `bvh` traces ray by ray (P * SINGLE_RAYS < T, `TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS` in
+`methods/bvh/traverse.rs`) are fitted apart, as a time per ray (the median over them).
 Prints the coefficients in nanoseconds, and the model against every measured job.
 """
 
@@ -18,15 +20,26 @@ import sys
 
 import numpy as np
 
+SINGLE_RAYS = 128  # bvh's TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS
+
+
+def pixels(r: dict) -> int:
+    side = int(r["job"].split("x")[1].split("²")[0])
+    return side * side
+
+
+def single_rays(r: dict) -> bool:
+    return r["runner"] == "bvh" and pixels(r) * SINGLE_RAYS < r["triangles"]
+
 
 def fit(results: list, method: str, threads: int):
-    rows = [r for r in results if r["kind"] == "depthray" and r["runner"] == method and r["threads"] == threads]
+    rows = [r for r in results if r["kind"] == "depthray" and r["runner"] == method and r["threads"] == threads
+            and not single_rays(r)]
     if len(rows) < 3:
         sys.exit(f"fit_auto: need at least 3 jobs of {method!r} at {threads} threads, found {len(rows)}")
     a, y, labels, builds = [], [], [], []
     for r in rows:
-        side = int(r["job"].split("x")[1].split("²")[0])
-        t, p = r["triangles"], side * side
+        t, p = r["triangles"], pixels(r)
         a.append([t, p, min(t, p)])
         y.append(r["per_view_s"])
         labels.append(f'{r["mesh"]:8} {r["job"]}')
@@ -54,6 +67,11 @@ def main(argv=None) -> int:
               f"per min(T, P) {coef[2] * 1e9:.2f} ns; build {build * 1e6:.3f} us per triangle")
         for lab, p, m in zip(labels, pred, meas):
             print(f"    {lab:28} measured {m * 1e3:7.2f} ms  model {p * 1e3:7.2f} ms  {100 * (p - m) / m:+6.1f} %")
+    single = [r for r in results if r["kind"] == "depthray" and r["threads"] == threads and single_rays(r)]
+    if single:
+        per_ray = np.median([r["per_view_s"] / pixels(r) for r in single])
+        print(f"bvh ray by ray ({threads} threads): {per_ray * 1e9:.1f} ns per ray (BVH_PER_SINGLE_RAY), from "
+              + ", ".join(f'{r["mesh"]} {r["job"]}' for r in single))
     return 0
 
 

@@ -25,10 +25,12 @@
 //! `Scene::render_many` renders with the same choice: `raster`'s passes of several views
 //! (dense meshes at low resolution, see [`super::raster`]) make such jobs cheaper per view.
 //!
-//! The model has no term for `bvh`'s ray-by-ray tracing of small images (fewer than one pixel
-//! per 128 triangles, see [`super::bvh`]), which the fit predates: there `bvh` is faster than
-//! the model says, and on the benchmark's 100 views of the Dragon at 64² it takes less time
-//! than `raster` even with its build, yet `auto` picks `raster`.
+//! Images with fewer pixels than the mesh's triangles over
+//! [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`] are traced by `bvh` ray by ray (see
+//! [`super::bvh`]), at a cost per ray that the terms above do not describe: there a view of
+//! `bvh` is [`BVH_PER_SINGLE_RAY`] × P (the benchmark's one such job, 100 views of the Dragon
+//! at 64², at every core), so `auto` takes `bvh` for enough views of a dense mesh at a small
+//! size.
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
@@ -36,6 +38,8 @@
 //! [`super::Exactness::Coverage`]), so the choice never changes the image beyond the documented
 //! tie rule. When the two estimates are within [`PREFER_BVH_WITHIN`] of each other, the bitwise
 //! exact `bvh` is preferred. A new method takes no part in `auto` unless it is added here.
+
+use super::bvh::TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS;
 
 /// Seconds per triangle of a BVH build.
 pub const BVH_BUILD_PER_TRIANGLE: f64 = 0.207e-6;
@@ -51,6 +55,8 @@ pub const RASTER_PER_TRIANGLE: f64 = 5.88e-9;
 pub const RASTER_PER_PIXEL: f64 = 6.83e-9;
 /// Seconds per `min(triangles, pixels)` of rasterising one view (setup, binning, fragments).
 pub const RASTER_PER_MIN: f64 = 5.67e-9;
+/// `bvh`'s time per ray where it traces ray by ray, all threads (see the module docs).
+pub const BVH_PER_SINGLE_RAY: f64 = 349e-9;
 /// Relative margin within which `bvh` is preferred over `raster`.
 pub const PREFER_BVH_WITHIN: f64 = 0.1;
 
@@ -78,8 +84,12 @@ pub fn estimates(triangles: usize, plan: &Plan) -> (f64, f64) {
     let p = plan.width as f64 * plan.height as f64;
     let v = plan.views.max(1) as f64;
     let m = t.min(p);
-    let bvh = BVH_BUILD_PER_TRIANGLE * t
-        + v * (BVH_PER_TRIANGLE_VIEW * t + BVH_PER_RAY * p + BVH_PER_MIN * m);
+    let per_view = if p * (TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS as f64) < t {
+        BVH_PER_SINGLE_RAY * p
+    } else {
+        BVH_PER_TRIANGLE_VIEW * t + BVH_PER_RAY * p + BVH_PER_MIN * m
+    };
+    let bvh = BVH_BUILD_PER_TRIANGLE * t + v * per_view;
     let raster = v * (RASTER_PER_TRIANGLE * t + RASTER_PER_PIXEL * p + RASTER_PER_MIN * m);
     (bvh, raster)
 }
@@ -110,6 +120,9 @@ mod tests {
             assert!(!prefers_bvh(dragon, &plan(views, 256)));
             assert!(!prefers_bvh(dragon, &plan(views, 1024)));
         }
+        // 64² is traced ray by ray: a hundred views amortise the build, one does not.
+        assert!(prefers_bvh(dragon, &plan(100, 64)));
+        assert!(!prefers_bvh(dragon, &plan(1, 64)));
         let dense = 10_000_000;
         assert!(!prefers_bvh(dense, &plan(20, 256)));
         assert!(prefers_bvh(dense, &plan(1000, 256)));

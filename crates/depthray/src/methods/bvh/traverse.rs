@@ -361,9 +361,9 @@ crate::simd_dispatch! {
 
 /// Images with fewer pixels than a mesh's triangles over this are traced ray by ray: a packet's
 /// neighbouring pixels are then far apart on the mesh and its rays part ways near the root
-/// (Dragon, one thread: single rays took 0.69x the packets' time at 64², 1.24x at 128²).
-/// Both paths give `naive`'s hits, so the choice never changes an image.
-const TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS: usize = 128;
+/// (on the Dragon single rays are faster at 64², slower at 128²). Both paths give `naive`'s
+/// hits, so the choice never changes an image.
+pub const TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS: usize = 128;
 
 impl Bvh {
     /// [`Bvh::render`] ray by ray (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]): rows in
