@@ -232,6 +232,11 @@ def load_scene(path: Union[str, PathLike[str]], max_triangles: Optional[int] = N
 def merge_instances(instances: Sequence[Tuple[Mesh, Sequence[Sequence[float]]]]) -> Mesh:
     """The instances merged into one world-space mesh."""
 
+def views_per_call(width: int, height: int, views: int) -> int:
+    """How many of ``views`` views of ``width`` x ``height`` one ``render_many`` call renders:
+    as many as fit 16 MiB of depth and ids, at least one (the grouping of jobs and
+    ``render_views``)."""
+
 def depth_to_points(depth: npt.ArrayLike, camera: Camera, kind: str = "z") -> npt.NDArray[np.float32]:
     """World points (H, W, 3) of a depth array rendered with ``camera``; NaN for misses."""
 

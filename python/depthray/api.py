@@ -479,10 +479,6 @@ def view_cameras(
     return _core.view_cameras(as_mesh(mesh), p)
 
 
-#: Bytes of views :func:`render_views` renders in one :meth:`Scene.render_many` call.
-_MANY_VIEWS_BYTES = 16 << 20
-
-
 def render_views(
     mesh: Any,
     views: Union[str, Sequence[Camera], None] = None,
@@ -522,9 +518,7 @@ def render_views(
                              f"{', '.join(f'{w}x{h}' for w, h in sorted(sizes))}")
     w, h = cams[0][1].width, cams[0][1].height
     scene = Scene(m, p.method, len(cams), w, h)
-    # Views in groups of a bounded size, so that the views in flight (depth and ids) take at
-    # most about as much memory as the stack itself.
-    group = max(1, min(len(cams), _MANY_VIEWS_BYTES // max(1, 8 * w * h)))
+    group = _core.views_per_call(w, h, len(cams))  # the job's grouping, from the core
     stack = np.empty((len(cams), h, w), np.float32)
     for i in range(0, len(cams), group):
         part = [c for _, c in cams[i:i + group]]

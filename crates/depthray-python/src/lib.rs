@@ -1051,6 +1051,13 @@ impl Scene {
     }
 }
 
+/// How many of `views` views of `width` x `height` one `render_many` call renders
+/// (`depthray::job::views_per_call`).
+#[pyfunction]
+fn views_per_call(width: u32, height: u32, views: usize) -> usize {
+    depthray::job::views_per_call(width, height, views)
+}
+
 /// The instances (a list of `(Mesh, 4x4)` pairs) merged into one world-space mesh.
 #[pyfunction]
 fn merge_instances(py: Python<'_>, instances: &Bound<'_, PyAny>) -> PyResult<Mesh> {
@@ -1451,6 +1458,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(write_image, m)?)?;
     m.add_function(wrap_pyfunction!(depth_to_points, m)?)?;
     m.add_function(wrap_pyfunction!(merge_instances, m)?)?;
+    m.add_function(wrap_pyfunction!(views_per_call, m)?)?;
     m.add_function(wrap_pyfunction!(load_scene, m)?)?;
     m.add("OUTPUTS", SurfaceRequest::OUTPUTS.to_vec())?;
     m.add(

@@ -45,6 +45,16 @@ pub const CAMERAS_FILE: &str = "cameras.json";
 /// Bytes of views a job renders in one [`InstancedScene::render_many`] call.
 const MANY_VIEWS_BYTES: usize = 16 << 20;
 
+/// How many of `views` views of `width` x `height` one [`InstancedScene::render_many`] call
+/// renders: as many as fit [`MANY_VIEWS_BYTES`] of depth, triangle and instance ids (12 bytes
+/// a pixel), at least one. Every front end that renders views in groups (jobs, Python's
+/// `render_views`) groups them so, which keeps the images in flight to about the size of
+/// the stack of finished ones.
+pub fn views_per_call(width: u32, height: u32, views: usize) -> usize {
+    let per_view = 12 * width as usize * height as usize;
+    (MANY_VIEWS_BYTES / per_view.max(1)).clamp(1, views.max(1))
+}
+
 /// The vertical field of view of fitted perspective views, in degrees, unless a job says
 /// otherwise: the one default every front end (CLI, Python API, batch) takes from here.
 pub const DEFAULT_FOV_Y_DEGREES: f64 = 40.0;
@@ -390,11 +400,10 @@ fn render_views(
     let mut records = Vec::with_capacity(cameras.len());
     let mut images: Vec<DepthImage> = Vec::new();
     // Without surface outputs the views render in groups through `render_many` (methods that
-    // share work between views do so), each group's images taking at most MANY_VIEWS_BYTES.
+    // share work between views do so).
     let plain = !(want.normal || want.points || want.uv);
-    let per_view = 12 * job.width as usize * job.height as usize; // depth, ids, instance ids
     let group = if plain {
-        (MANY_VIEWS_BYTES / per_view.max(1)).clamp(1, cameras.len().max(1))
+        views_per_call(job.width, job.height, cameras.len())
     } else {
         1
     };
