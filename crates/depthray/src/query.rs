@@ -127,54 +127,24 @@ impl RayQuery {
                 let (lo, hi) = local_bounds(rays, t_min, t_max);
                 let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
                 let mut hits = vec![Hit::NONE; rays.len()];
+                let mut at = vec![0; rays.len()];
                 match &self.target {
-                    Target::Mesh { mesh, bvh } => {
-                        let mut at = vec![0; rays.len()];
-                        bvh.nearest_single(&plain, &lo, &hi, &mut hits, &mut at);
-                        let traced = mesh.world_is_traced();
-                        for (i, h) in hits.iter().enumerate() {
-                            if !h.is_hit() {
-                                continue;
-                            }
-                            // The hit's corners from its leaf record (just read by the
-                            // traversal, so in cache; the mesh's own arrays cost cache misses
-                            // per hit on big meshes): the same f32 corners as `Mesh::corners`.
-                            let p = &bvh.tris[at[i] as usize].p;
-                            let c =
-                                [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
-                            let world = if traced {
-                                c.map(|v| v.as_f64())
-                            } else {
-                                mesh.world_corners(h.triangle as usize)
-                            };
-                            store(
-                                &rays[i],
-                                h,
-                                c,
-                                world,
-                                (&mut t[i], &mut id[i]),
-                                &mut uv[i],
-                                &mut normal[i],
-                            );
-                        }
+                    Target::Mesh { bvh, .. } => {
+                        bvh.nearest_single(&plain, &lo, &hi, &mut hits, &mut at)
                     }
-                    Target::Shared(scene) => {
-                        scene.nearest_single(&plain, &lo, &hi, &mut hits);
-                        for (i, h) in hits.iter().enumerate() {
-                            if h.is_hit() {
-                                let (c, world) = scene.triangle(h.triangle);
-                                store(
-                                    &rays[i],
-                                    h,
-                                    c,
-                                    world,
-                                    (&mut t[i], &mut id[i]),
-                                    &mut uv[i],
-                                    &mut normal[i],
-                                );
-                            }
-                        }
+                    Target::Shared(scene) => scene.nearest_single(&plain, &lo, &hi, &mut hits),
+                }
+                for (i, h) in hits.iter().enumerate() {
+                    if !h.is_hit() {
+                        continue;
                     }
+                    t[i] = (h.t as f64 * rays[i].scale) as f32;
+                    id[i] = h.triangle as i32;
+                    let (c, world) = self.corners(h, at[i]);
+                    if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(c[0], c[1], c[2]) {
+                        uv[i] = b;
+                    }
+                    normal[i] = unit_normal(world, c);
                 }
             },
         )?;
@@ -227,6 +197,26 @@ impl RayQuery {
             },
         )?;
         Ok(out)
+    }
+
+    /// The traced (f32, frame) and world (f64) corners of the hit `h`, for a mesh from its
+    /// leaf record at `at` in the BVH (just read by the traversal, so in cache; the mesh's own
+    /// arrays cost cache misses per hit on big meshes: the same f32 corners as
+    /// `Mesh::corners`).
+    fn corners(&self, h: &Hit, at: u32) -> ([Vec3; 3], [DVec3; 3]) {
+        match &self.target {
+            Target::Mesh { mesh, bvh } => {
+                let p = &bvh.tris[at as usize].p;
+                let c = [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
+                let world = if mesh.world_is_traced() {
+                    c.map(|v| v.as_f64())
+                } else {
+                    mesh.world_corners(h.triangle as usize)
+                };
+                (c, world)
+            }
+            Target::Shared(scene) => scene.triangle(h.triangle),
+        }
     }
 
     /// Checks the rays, then runs `f` in parallel on each [`TASK`] rays mapped into the local
@@ -289,25 +279,6 @@ impl RayQuery {
         }
         Ok(votes.into_iter().map(|v| v >= 2).collect())
     }
-}
-
-/// Writes a hit's world `t`, triangle, barycentrics (of the traced corners `c`) and unit normal
-/// (of the world corners `world`).
-fn store(
-    ray: &LocalRay,
-    h: &Hit,
-    c: [Vec3; 3],
-    world: [DVec3; 3],
-    (t, id): (&mut f32, &mut i32),
-    uv: &mut [f32; 2],
-    normal: &mut [f32; 3],
-) {
-    *t = (h.t as f64 * ray.scale) as f32;
-    *id = h.triangle as i32;
-    if let Some(b) = PreparedRay::new(&ray.ray).barycentrics(c[0], c[1], c[2]) {
-        *uv = b;
-    }
-    *normal = unit_normal(world, c);
 }
 
 /// The unit normal of the triangle with world corners `w`; where their product under- or
