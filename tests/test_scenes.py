@@ -270,6 +270,10 @@ def test_an_array_of_transforms_places_a_mesh_many_times(spot):
     assert set(np.unique(r.instance_id)) >= {0, 4}
     with pytest.raises(ValueError, match=r"scene item 0.*\(N, 4, 4\)"):
         depthray._core.Scene([(spot, np.zeros((3, 4, 3)))], "bvh")
+    for bad_shape in (np.zeros((3, 4, 3)), np.zeros((2, 3, 4)), np.zeros(16)):
+        with pytest.raises(ValueError, match=r"scene item 0: the transforms must be .*\(N, 4, 4\)"):
+            depthray.Scene((spot, bad_shape))
+    assert len(depthray.Scene((spot, spot), "bvh").instances) == 2  # a tuple of meshes
     bad = ts.copy()
     bad[3, 1, 1] = np.nan
     with pytest.raises(ValueError, match="instance 3.*non-finite"):

@@ -196,11 +196,16 @@ def _instances(obj: Any) -> Union[Mesh, List[Tuple[Mesh, np.ndarray]]]:
         return obj.instances
     if _is_trimesh_scene(obj):
         return _trimesh_scene_instances(obj)
-    if isinstance(obj, tuple) and len(obj) == 2 and _is_transform(obj[1]):
+    if isinstance(obj, tuple) and len(obj) == 2 and (
+            _is_transform(obj[1]) or (isinstance(obj[0], Mesh) and isinstance(obj[1], np.ndarray))):
         obj = [obj]  # one (mesh, transforms) pair
     if isinstance(obj, list) or (isinstance(obj, tuple) and not _is_mesh_pair(obj)):
         out = []
         for i, item in enumerate(obj):
+            if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], Mesh) \
+                    and isinstance(item[1], np.ndarray) and not _is_transform(item[1]):
+                raise ValueError(f"scene item {i}: the transforms must be a 4x4 matrix or an (N, 4, 4) "
+                                 f"array, got an array of shape {item[1].shape}")
             if isinstance(item, tuple) and len(item) == 2 and _is_transform(item[1]):
                 m, t = item
                 out.append((as_mesh(m), np.ascontiguousarray(t, dtype=np.float64)))
