@@ -54,6 +54,18 @@ pub fn round_ne(v: f64) -> f64 {
     (v + MAGIC) - MAGIC
 }
 
+/// `v as i32` (saturating, NaN to 0) in a form that compiles to vector conversions: the cast
+/// itself is lowered to scalar compares and branches per lane, which made it most of the
+/// vertex pass; clamped first, the conversion is exact and needs no checks.
+#[inline(always)]
+pub fn to_i32(v: f64) -> i32 {
+    let c = v.max(i32::MIN as f64).min(i32::MAX as f64);
+    #[allow(clippy::eq_op)]
+    let c = if v == v { c } else { 0.0 };
+    // SAFETY: `c` is finite and within i32's range.
+    unsafe { c.to_int_unchecked::<i32>() }
+}
+
 impl Frame {
     /// The frame of `camera`; `z_near` is used for perspective cameras only.
     pub fn new(camera: &Camera, z_near: f64) -> Frame {
@@ -139,7 +151,7 @@ impl Frame {
         let s = self.one as f64;
         let x = round_ne((xs - self.ox as f64) * s);
         let y = round_ne((ys - self.oy as f64) * s);
-        ([x as i32, y as i32], key)
+        ([to_i32(x), to_i32(y)], key)
     }
 
     /// Camera-frame z of a depth key.
@@ -161,5 +173,41 @@ impl Frame {
     #[inline(always)]
     pub fn sample_y(&self, v: i64) -> i64 {
         (v - self.oy) * self.one + self.one / 2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `to_i32` is `as i32` on every kind of value: NaN, infinities, the range's edges and
+    /// beyond, fractions, and a sweep of magnitudes.
+    #[test]
+    fn to_i32_is_the_saturating_cast() {
+        let mut vals = vec![
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            2147483647.0,
+            2147483647.5,
+            2147483648.0,
+            -2147483648.0,
+            -2147483648.5,
+            -2147483649.0,
+            0.5,
+            -0.5,
+            -0.0,
+            1e300,
+            -1e300,
+            f64::MIN_POSITIVE,
+        ];
+        for e in 0..80 {
+            let x = 1.37f64.powi(e);
+            vals.extend([x, -x, x + 0.5, -x - 0.5]);
+        }
+        for v in vals {
+            assert_eq!(to_i32(v), v as i32, "{v}");
+        }
     }
 }

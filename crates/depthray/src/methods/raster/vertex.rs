@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::frame::{round_ne, Frame};
+use super::frame::{round_ne, to_i32, Frame};
 use crate::camera::{Pose, Projection};
 use crate::geom::{DVec3, Vec3};
 
@@ -295,8 +295,8 @@ pub(super) fn snap_lanes<const PERSPECTIVE: bool>(
         } else {
             (frame.fx * x + frame.cx, frame.fy * y + frame.cy, z)
         };
-        let sx = round_ne((xs - ox) * one) as i32;
-        let sy = round_ne((ys - oy) * one) as i32;
+        let sx = to_i32(round_ne((xs - ox) * one));
+        let sy = to_i32(round_ne((ys - oy) * one));
         oxy[l] = pack_xy(if inside { sx } else { CLIPPED }, sy);
         okey[l] = k;
     }
