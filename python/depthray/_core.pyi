@@ -165,9 +165,10 @@ Instance = Tuple[Mesh, Matrix4]
 
 class Scene:
     """The core of ``depthray.Scene`` (a Python subclass, which is what users make): a Mesh,
-    or a list of ``(Mesh, 4x4 world-from-mesh)`` instances, prepared once for one method
-    (``bvh`` shares each mesh's geometry between its instances, the other methods render the
-    instances merged into one world-space mesh).
+    or a list of ``(Mesh, transforms)`` instances (a 4x4 world-from-mesh matrix or an (N, 4, 4)
+    float64 array of them), prepared once for one method (``bvh`` shares each mesh's geometry
+    between its instances, the other methods render the instances merged into one world-space
+    mesh).
 
     Preparing is the BVH build for ``bvh``, the cluster order for ``raster``, nothing for
     ``naive``. ``auto`` picks ``bvh`` or ``raster`` for a job of ``views`` views of
@@ -230,6 +231,11 @@ def load_scene(path: Union[str, PathLike[str]], max_triangles: Optional[int] = N
 
 def merge_instances(instances: Sequence[Tuple[Mesh, Sequence[Sequence[float]]]]) -> Mesh:
     """The instances merged into one world-space mesh."""
+
+def views_per_call(width: int, height: int, views: int) -> int:
+    """How many of ``views`` views of ``width`` x ``height`` one ``render_many`` call renders:
+    as many as fit 16 MiB of depth and ids, at least one (the grouping of jobs and
+    ``render_views``)."""
 
 def depth_to_points(depth: npt.ArrayLike, camera: Camera, kind: str = "z") -> npt.NDArray[np.float32]:
     """World points (H, W, 3) of a depth array rendered with ``camera``; NaN for misses."""
