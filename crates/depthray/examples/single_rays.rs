@@ -15,7 +15,7 @@ use std::time::Instant;
 use depthray::camera::Ray;
 use depthray::geom::DVec3;
 use depthray::intersect::{Hit, PreparedRay};
-use depthray::methods::bvh::{Bvh, RayOrder};
+use depthray::methods::bvh::Bvh;
 use depthray::query::RayQuery;
 use depthray::test_util::hash01;
 
@@ -136,26 +136,6 @@ fn main() {
             bvh.nearest_single(&rays, &lo_t, &hi_t, &mut hits, &mut at);
         });
         println!("traversal     {:7.1} ns/ray", t * 1e9 / n as f64);
-        // The rays in `RayOrder::coherent` (as ray queries trace them), the sort timed apart.
-        let (lo_l, hi_l) = (frame.to_local(lo).as_f32(), frame.to_local(hi).as_f32());
-        let (t_sort, order) = best_of(3, || {
-            RayOrder::coherent(n, |i| rays[i], lo_l.to_array(), hi_l.to_array())
-        });
-        let by_key: Vec<Ray> = order
-            .positions()
-            .iter()
-            .map(|&i| rays[i as usize])
-            .collect();
-        let mut h1 = vec![Hit::NONE; n];
-        let (t, _) = best_of(3, || {
-            bvh.nearest_single(&by_key, &lo_t, &hi_t, &mut h1, &mut at);
-        });
-        assert_eq!(order.unsort(&h1), hits, "coherent order");
-        println!(
-            "traversal, coherent order {:7.1} ns/ray (+ {:.1} ns/ray to order)",
-            t * 1e9 / n as f64,
-            t_sort * 1e9 / n as f64
-        );
         // The same rays ordered by the triangle they hit: the most coherent order there is.
         let mut idx: Vec<usize> = (0..n).collect();
         idx.sort_by_key(|&i| hits[i].triangle);
@@ -174,25 +154,6 @@ fn main() {
                 .expect("cast")
         });
         println!("RayQuery::cast {:7.1} ns/ray", t * 1e9 / n as f64);
-        let o_sorted: Vec<[f64; 3]> = order
-            .positions()
-            .iter()
-            .map(|&i| origins[i as usize])
-            .collect();
-        let d_sorted: Vec<[f64; 3]> = order
-            .positions()
-            .iter()
-            .map(|&i| dirs[i as usize])
-            .collect();
-        let (t, _) = best_of(3, || {
-            query
-                .cast(&o_sorted, &d_sorted, 0.0, f64::INFINITY)
-                .expect("cast")
-        });
-        println!(
-            "RayQuery::cast, rays given in coherent order {:7.1} ns/ray",
-            t * 1e9 / n as f64
-        );
         let away: Vec<[f64; 3]> = dirs.iter().map(|d| d.map(|x| -x)).collect();
         let (t, _) = best_of(3, || {
             query

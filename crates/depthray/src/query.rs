@@ -28,9 +28,10 @@ use crate::frame::{pow2, Frame};
 use crate::geom::{DVec3, Vec3};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
-use crate::methods::bvh::Bvh;
+use crate::methods::bvh::{Bvh, LeafTri};
 use crate::methods::instanced_bvh::SharedBvh;
-use std::sync::Arc;
+use crate::simd::prefetch;
+use std::sync::{Arc, OnceLock};
 
 /// Rays per parallel task.
 const TASK: usize = 1024;
@@ -40,6 +41,11 @@ const TASK: usize = 1024;
 /// [`crate::methods::instanced_bvh`]).
 pub struct RayQuery {
     target: Target,
+    /// For a mesh, the unit normal of each leaf record of its BVH ([`unit_normal`] of the
+    /// triangle's world corners, as [`RayQuery::cast`] reports it), made on the first cast:
+    /// one read per hit instead of the mesh's triangle and three of its vertices, cache misses
+    /// on a big mesh.
+    leaf_normals: OnceLock<Vec<[f32; 3]>>,
 }
 
 enum Target {
@@ -79,6 +85,7 @@ impl RayQuery {
     pub fn with_bvh(mesh: Arc<Mesh>, bvh: Arc<Bvh>) -> RayQuery {
         RayQuery {
             target: Target::Mesh { mesh, bvh },
+            leaf_normals: OnceLock::new(),
         }
     }
 
@@ -86,6 +93,7 @@ impl RayQuery {
     pub fn shared(scene: Arc<SharedBvh>) -> RayQuery {
         RayQuery {
             target: Target::Shared(scene),
+            leaf_normals: OnceLock::new(),
         }
     }
 
@@ -134,17 +142,40 @@ impl RayQuery {
                     }
                     Target::Shared(scene) => scene.nearest_single(&plain, &lo, &hi, &mut hits),
                 }
+                let normals = match &self.target {
+                    Target::Mesh { mesh, bvh } => Some((
+                        bvh,
+                        self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
+                    )),
+                    Target::Shared(_) => None,
+                };
                 for (i, h) in hits.iter().enumerate() {
+                    if let Some((bvh, normals)) = normals {
+                        // The leaf records and normals of hits a few rays ahead.
+                        if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
+                            prefetch(bvh.tris.as_ptr().wrapping_add(a as usize));
+                            prefetch(normals.as_ptr().wrapping_add(a as usize));
+                        }
+                    }
                     if !h.is_hit() {
                         continue;
                     }
                     t[i] = (h.t as f64 * rays[i].scale) as f32;
                     id[i] = h.triangle as i32;
-                    let (c, world) = self.corners(h, at[i]);
+                    let (c, n) = match normals {
+                        Some((bvh, normals)) => {
+                            let a = at[i] as usize;
+                            (leaf_corners(&bvh.tris[a]), normals[a])
+                        }
+                        None => {
+                            let (c, world) = self.corners(h, at[i]);
+                            (c, unit_normal(world, c))
+                        }
+                    };
                     if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(c[0], c[1], c[2]) {
                         uv[i] = b;
                     }
-                    normal[i] = unit_normal(world, c);
+                    normal[i] = n;
                 }
             },
         )?;
@@ -205,16 +236,7 @@ impl RayQuery {
     /// `Mesh::corners`).
     fn corners(&self, h: &Hit, at: u32) -> ([Vec3; 3], [DVec3; 3]) {
         match &self.target {
-            Target::Mesh { mesh, bvh } => {
-                let p = &bvh.tris[at as usize].p;
-                let c = [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
-                let world = if mesh.world_is_traced() {
-                    c.map(|v| v.as_f64())
-                } else {
-                    mesh.world_corners(h.triangle as usize)
-                };
-                (c, world)
-            }
+            Target::Mesh { mesh, bvh } => leaf_world_corners(mesh, &bvh.tris[at as usize]),
             Target::Shared(scene) => scene.triangle(h.triangle),
         }
     }
@@ -281,6 +303,38 @@ impl RayQuery {
     }
 }
 
+/// Hits this many rays ahead have their leaf record and normal prefetched.
+const PREFETCH_AHEAD: usize = 8;
+
+/// The traced corners of a leaf record.
+fn leaf_corners(t: &LeafTri) -> [Vec3; 3] {
+    let p = &t.p;
+    [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]))
+}
+
+/// The traced (f32, frame) and world (f64) corners of the leaf record `t` of `mesh`'s BVH:
+/// the same f32 corners as `Mesh::corners`.
+fn leaf_world_corners(mesh: &Mesh, t: &LeafTri) -> ([Vec3; 3], [DVec3; 3]) {
+    let c = leaf_corners(t);
+    let world = if mesh.world_is_traced() {
+        c.map(|v| v.as_f64())
+    } else {
+        mesh.world_corners(t.index as usize)
+    };
+    (c, world)
+}
+
+/// The unit normal of each leaf record of `bvh` (see `RayQuery::leaf_normals`).
+fn leaf_normals(mesh: &Mesh, bvh: &Bvh) -> Vec<[f32; 3]> {
+    bvh.tris
+        .par_iter()
+        .map(|t| {
+            let (c, world) = leaf_world_corners(mesh, t);
+            unit_normal(world, c)
+        })
+        .collect()
+}
+
 /// The unit normal of the triangle with world corners `w`; where their product under- or
 /// overflows, of the traced corners `traced` (which have the same direction).
 fn unit_normal(w: [DVec3; 3], traced: [Vec3; 3]) -> [f32; 3] {
@@ -324,13 +378,16 @@ fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<LocalRay> {
         -(len.log2().floor() as i32)
     };
     let mut dl = d * pow2(j);
-    while dl.length() >= 2.0 {
+    let mut l = dl.length();
+    while l >= 2.0 {
         dl = dl * 0.5;
         j -= 1;
+        l = dl.length();
     }
-    while dl.length() < 1.0 {
+    while l < 1.0 {
         dl = dl * 2.0;
         j += 1;
+        l = dl.length();
     }
     let dir = dl.as_f32();
     if dir.x == 0.0 && dir.y == 0.0 && dir.z == 0.0 {
@@ -473,6 +530,45 @@ mod tests {
                 assert_eq!(i, r < 0.98, "{p:?} at radius {r}");
             }
         }
+    }
+
+    /// Many rays at once (walked several at a time per thread) give each ray the answer it
+    /// gets alone.
+    #[test]
+    fn rays_together_keep_their_own_answers() {
+        let mesh = Arc::new(crate::test_util::perturbed_icosphere(3, 1.0, 0.2));
+        let q = RayQuery::new(mesh.clone());
+        let n = 3 * TASK + 17;
+        let h = |k: u64| hash01(k) * 2.0 - 1.0;
+        let o: Vec<[f64; 3]> = (0..n as u64)
+            .map(|k| [0, 1, 2].map(|a| h(6 * k + a) * if k % 3 == 0 { 0.3 } else { 3.0 }))
+            .collect();
+        let d: Vec<[f64; 3]> = (0..n as u64)
+            .map(|k| [3, 4, 5].map(|a| h(6 * k + a)))
+            .collect();
+        let all = q.cast(&o, &d, 0.1, 2.5).unwrap();
+        let occluded = q.occluded(&o, &d, 0.1, 2.5).unwrap();
+        let counts = q.count_intersections(&o, &d).unwrap();
+        let mut hits = 0;
+        for i in (0..n).step_by(7) {
+            let one = q.cast(&o[i..=i], &d[i..=i], 0.1, 2.5).unwrap();
+            assert_eq!(all.t[i].to_bits(), one.t[0].to_bits(), "ray {i}");
+            assert_eq!(all.triangle[i], one.triangle[0], "ray {i}");
+            assert_eq!(all.uv[i], one.uv[0], "ray {i}");
+            assert_eq!(all.normal[i], one.normal[0], "ray {i}");
+            if all.triangle[i] >= 0 {
+                let id = all.triangle[i] as usize;
+                assert_eq!(
+                    one.normal[0],
+                    unit_normal(mesh.world_corners(id), mesh.corners(id))
+                );
+            }
+            assert_eq!(occluded[i], all.triangle[i] >= 0, "ray {i}");
+            let c = q.count_intersections(&o[i..=i], &d[i..=i]).unwrap();
+            assert_eq!(counts[i], c[0], "ray {i}");
+            hits += (all.triangle[i] >= 0) as usize;
+        }
+        assert!(hits > n / 70, "{hits} hits");
     }
 
     #[test]

@@ -3,14 +3,12 @@
 //! coherence go one at a time ([`single`]).
 
 mod build;
-mod order;
 mod packet;
 mod single;
 mod traverse;
 mod wide;
 
 pub use build::{BinNode, BinaryBvh, BuildStats, BINS, MAX_LEAF, MAX_TRIANGLES};
-pub use order::RayOrder;
 pub use packet::{LANES, PACKET_H, PACKET_W};
 pub use single::SingleStats;
 pub use traverse::{BvhMethod, TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS};

@@ -14,7 +14,10 @@
 //! depending on the last): so each thread walks several rays at once, one step of each in
 //! turn, prefetching the node or leaf each will visit next ([`run`]), and the tree's arrays
 //! are backed by huge pages where the system allows (see `wide::advise_huge_pages`). Dead ends:
-//! leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`) visited more nodes for fewer
+//! rays sorted first by a Morton key of where they enter the mesh's box and of their direction
+//! (Garanzha and Loop's 5D ray sorting) walked 15-30 % faster but the sort cost as much, and
+//! it slowed a camera's rays; leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`)
+//! visited more nodes for fewer
 //! triangles, no faster, with 30 % more memory; leaf triangles regrouped as structure-of-arrays
 //! blocks of four (one vector test per block, no gathers) ran a third fewer instructions but
 //! were no faster one ray at a time, whose walk waits on memory.
