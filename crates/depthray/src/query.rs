@@ -407,6 +407,10 @@ fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<LocalRay> {
 /// `lo <= t <= hi` holds if and only if `t_min <= t * scale <= t_max` (the division by a power
 /// of two is exact in f64; the bounds are the nearest f32 inside).
 fn local_bounds(rays: &[LocalRay], t_min: f64, t_max: f64) -> (Vec<f32>, Vec<f32>) {
+    if t_min == 0.0 && t_max == f64::INFINITY {
+        // The default interval, the same in every ray's units.
+        return (vec![0.0; rays.len()], vec![f32::INFINITY; rays.len()]);
+    }
     let lo = rays
         .iter()
         .map(|r| {

@@ -140,7 +140,14 @@ impl Walk {
                 let (t4, zero) = self
                     .pr
                     .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
-                for (l, tri) in block.iter().enumerate() {
+                // Only the lanes that hit or need the f64 fallback.
+                let finite =
+                    (0..LEAF_LANES).fold(0u32, |m, l| m | ((t4[l] < f32::INFINITY) as u32) << l);
+                let mut todo = (finite | zero) & ((1 << block.len()) - 1);
+                while todo != 0 {
+                    let l = todo.trailing_zeros() as usize;
+                    todo &= todo - 1;
+                    let tri = &block[l];
                     let t = if zero >> l & 1 != 0 {
                         let p = &tri.p;
                         let c =
@@ -149,10 +156,8 @@ impl Walk {
                             Some(t) => t,
                             None => continue,
                         }
-                    } else if t4[l] < f32::INFINITY {
-                        t4[l]
                     } else {
-                        continue;
+                        t4[l]
                     };
                     if t < self.t_lo || t > self.t_hi {
                         continue;
