@@ -121,6 +121,15 @@ impl RayQuery {
             uv: vec![[0.0; 2]; n],
             normal: vec![[0.0; 3]; n],
         };
+        // Made before the parallel tasks, never inside one (whose thread could meet the
+        // initialisation again while it waits for its own parallel work).
+        let normals = match &self.target {
+            Target::Mesh { mesh, bvh } => Some((
+                bvh,
+                self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
+            )),
+            Target::Shared(_) => None,
+        };
         let chunks = out
             .t
             .par_chunks_mut(TASK)
@@ -142,13 +151,6 @@ impl RayQuery {
                     }
                     Target::Shared(scene) => scene.nearest_single(&plain, &lo, &hi, &mut hits),
                 }
-                let normals = match &self.target {
-                    Target::Mesh { mesh, bvh } => Some((
-                        bvh,
-                        self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
-                    )),
-                    Target::Shared(_) => None,
-                };
                 for (i, h) in hits.iter().enumerate() {
                     if let Some((bvh, normals)) = normals {
                         // The leaf records and normals of hits a few rays ahead.

@@ -12,15 +12,15 @@
 //!
 //! Incoherent rays on a big mesh wait on memory (a new node or leaf at almost every step, each
 //! depending on the last): so each thread walks several rays at once, one step of each in
-//! turn, prefetching the node or leaf each will visit next ([`run`]), and the tree's arrays
-//! are backed by huge pages where the system allows (see `wide::advise_huge_pages`). Dead ends:
-//! rays sorted first by a Morton key of where they enter the mesh's box and of their direction
-//! (Garanzha and Loop's 5D ray sorting) walked 15-30 % faster but the sort cost as much, and
-//! it slowed a camera's rays; leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`)
-//! visited more nodes for fewer
-//! triangles, no faster, with 30 % more memory; leaf triangles regrouped as structure-of-arrays
-//! blocks of four (one vector test per block, no gathers) ran a third fewer instructions but
-//! were no faster one ray at a time, whose walk waits on memory.
+//! turn, prefetching the node or leaf each will visit next (`run`), and the tree's arrays
+//! are backed by huge pages where the system allows (see `wide::advise_huge_pages`).
+//!
+//! Dead ends: rays sorted first by a Morton key of where they enter the mesh's box and of
+//! their direction (Garanzha and Loop's 5D ray sorting) walked faster, but the sort cost about
+//! as much as it saved and slowed a camera's rays; leaf triangles regrouped as
+//! structure-of-arrays blocks of four (one vector test per block, no gathers) ran a third fewer
+//! instructions, no faster; leaves of at most 2 triangles without the SAH (`MIN_LEAF = 2`)
+//! visited more nodes for fewer triangles, no faster, with 30 % more memory.
 
 // Lane loops index fixed-width arrays by lane on purpose: that is the form LLVM
 // auto-vectorises (see `PreparedRay::nearest_soa`).
