@@ -5,14 +5,17 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::error::{Error, Result};
 
-/// Runs `f` on a rayon pool of `threads` threads (0 = all cores).
+/// Runs `f` on a rayon pool of `threads` threads (0 = rayon's global pool, all cores).
 ///
 /// Pools are made once per thread count and kept for the process, so that a render does not
-/// pay a thread start and cold workers on every call.
+/// pay a thread start and cold workers on every call. `f` runs on one of the pool's workers,
+/// so the parallel loops inside it start there: each loop started from a thread outside the
+/// pool would hand its work over and wait to be woken, which costs a third of a small view
+/// (100 views of the Bunny at 64²).
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Result<R> {
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
     if threads == 0 {
-        return Ok(f());
+        return Ok(rayon::scope(|_| f()));
     }
     let pool = {
         let mut pools = POOLS
