@@ -94,7 +94,8 @@ fn setup_chunk_body<C: Corners>(
         let blocks = tris.chunks(BOX_LANES);
         for (bi, block) in blocks.enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's
-            // work).
+            // work). Dead end: no prefetch where the corners fit the L2 cache (the Bunny's) was
+            // slower, L2 latency being what the prefetch hides there.
             if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
                 if live_block(bi + 2) {
                     for t in next {
