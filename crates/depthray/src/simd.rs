@@ -3,8 +3,10 @@
 //!
 //! Kernels are written as plain Rust over fixed-width lane arrays that LLVM auto-vectorises;
 //! this module compiles each such kernel for the baseline target (SSE2 on x86-64, always
-//! built and tested) and again with AVX2 and AVX-512 enabled, and picks one per call from a
-//! level detected once. Rust never contracts `a * b + c` into an FMA on its own, so every level
+//! built and tested) and again for two levels, and picks one per call from a level detected
+//! once: `avx2` (with BMI1/2, LZCNT and POPCNT, every AVX2 CPU has them: mask counts and bit
+//! scans are single instructions) and `avx512` (F, BW, DQ and VL: 64-bit lane products and
+//! masked 256-bit operations are native; a CPU with AVX-512F alone gets `avx2`). Rust never contracts `a * b + c` into an FMA on its own, so every level
 //! performs the same IEEE operations and gives bit-identical results.
 //!
 //! `DEPTHRAY_SIMD=scalar|avx2|avx512|auto` (default `auto`) forces a level (never above what
@@ -180,10 +182,12 @@ unsafe fn ray_boxes8_avx2(
 pub fn detected() -> SimdLevel {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        use std::arch::is_x86_feature_detected as has;
+        let bits = has!("bmi1") && has!("bmi2") && has!("lzcnt") && has!("popcnt");
+        if bits && has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
             return SimdLevel::Avx512;
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if bits && has!("avx2") {
             return SimdLevel::Avx2;
         }
     }
@@ -215,9 +219,9 @@ macro_rules! simd_dispatch {
             fn body($($arg: $ty),*) -> $ret $body
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2")]
+                #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
                 fn avx2($($arg: $ty),*) -> $ret { body($($arg),*) }
-                #[target_feature(enable = "avx512f")]
+                #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,bmi1,bmi2,lzcnt,popcnt")]
                 fn avx512($($arg: $ty),*) -> $ret { body($($arg),*) }
                 match $crate::simd::level() {
                     // SAFETY: `level()` never exceeds what the CPU reports.
