@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-SINGLE_RAYS = 128  # bvh's TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS
+SINGLE_RAYS = 12  # bvh's TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS
 
 
 def pixels(r: dict) -> int:

@@ -17,10 +17,8 @@
 //! its own leaf visits. Without it the fit is far off for `raster` on dense meshes at large
 //! images. The fit is within about the spread between two benchmark runs themselves.
 //!
-//! With these, `raster` wins every job of the benchmark: a view of `bvh` costs about as much
-//! as one of `raster` on these meshes, so its build never pays off there; the model has `bvh`
-//! win only where triangles far outnumber pixels and views are many (a 10-million-triangle
-//! mesh at 256², from a few hundred views), by extrapolation.
+//! With these, where `bvh` traces packets a view of it costs about as much as one of `raster`
+//! on these meshes, so its build does not pay off: `raster` takes those jobs.
 //!
 //! `Scene::render_many` renders with the same choice: `raster`'s passes of several views
 //! (dense meshes at low resolution, see [`super::raster`]) make such jobs cheaper per view.
@@ -28,9 +26,9 @@
 //! Images with fewer pixels than the mesh's triangles over
 //! [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`] are traced by `bvh` ray by ray (see
 //! [`super::bvh`]), at a cost per ray that the terms above do not describe: there a view of
-//! `bvh` is [`BVH_PER_SINGLE_RAY`] × P (the benchmark's one such job, 100 views of the Dragon
-//! at 64², at every core), so `auto` takes `bvh` for enough views of a dense mesh at a small
-//! size.
+//! `bvh` is [`BVH_PER_SINGLE_RAY`] × P (about the same per ray on the Bunny at 64² and the
+//! Dragon from 64² to 256², at every core), so `auto` takes `bvh` for enough views of a dense
+//! mesh at a small size.
 //!
 //! The choice depends only on (T, P, views), never on timings taken at run time, so it is
 //! deterministic: the same job always renders with the same method. Both methods agree with
@@ -56,7 +54,7 @@ pub const RASTER_PER_PIXEL: f64 = 6.83e-9;
 /// Seconds per `min(triangles, pixels)` of rasterising one view (setup, binning, fragments).
 pub const RASTER_PER_MIN: f64 = 5.67e-9;
 /// `bvh`'s time per ray where it traces ray by ray, all threads (see the module docs).
-pub const BVH_PER_SINGLE_RAY: f64 = 349e-9;
+pub const BVH_PER_SINGLE_RAY: f64 = 82e-9;
 /// Relative margin within which `bvh` is preferred over `raster`.
 pub const PREFER_BVH_WITHIN: f64 = 0.1;
 
@@ -116,13 +114,17 @@ mod tests {
     #[test]
     fn the_benchmark_rasterises_and_only_many_views_of_a_very_dense_mesh_amortise_the_bvh() {
         let dragon = 871_414;
-        for views in [1, 20, 200] {
+        for views in [1, 20] {
             assert!(!prefers_bvh(dragon, &plan(views, 256)));
+        }
+        for views in [1, 20, 200] {
             assert!(!prefers_bvh(dragon, &plan(views, 1024)));
         }
-        // 64² is traced ray by ray: a hundred views amortise the build, one does not.
-        assert!(prefers_bvh(dragon, &plan(100, 64)));
-        assert!(!prefers_bvh(dragon, &plan(1, 64)));
+        // 64² and 128² are traced ray by ray: a hundred views amortise the build, one does not.
+        for side in [64, 128] {
+            assert!(prefers_bvh(dragon, &plan(100, side)));
+            assert!(!prefers_bvh(dragon, &plan(1, side)));
+        }
         let dense = 10_000_000;
         assert!(!prefers_bvh(dense, &plan(20, 256)));
         assert!(prefers_bvh(dense, &plan(1000, 256)));

@@ -359,11 +359,13 @@ crate::simd_dispatch! {
     }
 }
 
-/// Images with fewer pixels than a mesh's triangles over this are traced ray by ray: a packet's
-/// neighbouring pixels are then far apart on the mesh and its rays part ways near the root
-/// (on the Dragon single rays are faster at 64², slower at 128²). Both paths give `naive`'s
-/// hits, so the choice never changes an image.
-pub const TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS: usize = 128;
+/// Images with fewer pixels than a mesh's triangles over this are traced ray by ray
+/// ([`Bvh::nearest_single`], rays interleaved): a packet's neighbouring pixels are then far
+/// apart on the mesh and its rays part ways near the root. Measured crossover: single rays
+/// win at about 13 triangles a pixel and above (the Dragon at 256², the Bunny at 64²), packets
+/// at 4 and below (the Bunny at 128²). Both paths give `naive`'s hits, so the choice never
+/// changes an image.
+pub const TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS: usize = 12;
 
 impl Bvh {
     /// [`Bvh::render`] ray by ray (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]): rows in
