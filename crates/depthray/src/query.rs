@@ -34,8 +34,8 @@ use crate::simd::prefetch;
 use std::sync::{Arc, OnceLock};
 
 /// Rays per parallel task. Dead end: runs of 16 rays from one origin within 2.6 degrees (a
-/// camera's row) through the packet tracer made a 512² camera's rays 1.35x faster on the
-/// Bunny but 1.2x slower on the Dragon than the interleaved single rays.
+/// camera's row) through the packet tracer made a 512² camera's rays faster on the Bunny but
+/// slower on the Dragon than the interleaved single rays.
 const TASK: usize = 1024;
 
 /// What ray queries trace: a mesh and its BVH, or a scene of instances sharing geometry
