@@ -228,12 +228,7 @@ fn check(scene: &Scene, naive: &Scene, cams: &[Camera], stride: u32) -> (usize, 
 /// `--once R`: the `fibonacci:views` views at `size`², rendered `rounds` times each.
 fn once(mesh: &Arc<Mesh>, views: u32, size: u32, rounds: u32) {
     let scene = Scene::new(mesh.clone(), Method::Bvh).unwrap();
-    let cams: Vec<Camera> = ViewPreset::Fibonacci(views as usize)
-        .cameras(mesh, size, size, Projection::Perspective, 40.0)
-        .unwrap()
-        .into_iter()
-        .map(|v| v.camera)
-        .collect();
+    let cams = depthray::test_util::fibonacci_cameras(mesh, views as usize, size);
     let opts = RenderOptions::default();
     let mut best = f64::INFINITY;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

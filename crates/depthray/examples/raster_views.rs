@@ -6,8 +6,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use depthray::methods::auto::Plan;
-use depthray::views::ViewPreset;
-use depthray::{Camera, Method, Projection, RenderOptions, Scene};
+use depthray::{Method, RenderOptions, Scene};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -26,22 +25,14 @@ fn main() {
         height: size,
     };
     let scene = Scene::with_plan(mesh.clone(), method, &plan).unwrap();
-    let cams: Vec<Camera> = ViewPreset::Fibonacci(views)
-        .cameras(&mesh, size, size, Projection::Perspective, 40.0)
-        .unwrap()
-        .into_iter()
-        .map(|v| v.camera)
-        .collect();
+    let cams = depthray::test_util::fibonacci_cameras(&mesh, views, size);
     let opts = RenderOptions::default();
     let mut best = f64::INFINITY;
     let mut hits = 0;
     for _ in 0..reps {
         let t = Instant::now();
-        let outs = if std::env::var_os("IN_POOL").is_some() {
-            rayon::scope(|_| scene.render_many(&cams, &opts))
-        } else {
-            scene.render_many(&cams, &opts)
-        };
+        // On a pool worker, as every front end renders (`with_threads`).
+        let outs = depthray::with_threads(0, || scene.render_many(&cams, &opts)).unwrap();
         for out in outs.unwrap() {
             hits += out.image.hit_count();
         }

@@ -241,6 +241,23 @@ pub fn agreement_views(mesh: &Mesh, size: u32) -> crate::Result<Vec<(crate::view
     Ok(views)
 }
 
+/// The cameras of the `fibonacci:views` preset fitted to `mesh` at `size`² (perspective,
+/// 40 degrees).
+pub fn fibonacci_cameras(mesh: &Mesh, views: usize, size: u32) -> Vec<crate::Camera> {
+    crate::views::ViewPreset::Fibonacci(views)
+        .cameras(
+            mesh,
+            size,
+            size,
+            crate::camera::Projection::Perspective,
+            40.0,
+        )
+        .expect("fibonacci views of a mesh with triangles")
+        .into_iter()
+        .map(|v| v.camera)
+        .collect()
+}
+
 /// Six perspective cameras just off the origin, looking along the `fibonacci:6` directions: from
 /// inside a closed mesh around the origin every pixel must hit (pbrt-style watertightness).
 pub fn cameras_inside(width: u32, height: u32, fov_y_degrees: f64) -> Vec<crate::Camera> {
