@@ -125,12 +125,9 @@ impl RayQuery {
         };
         // Made before the parallel tasks, never inside one (whose thread could meet the
         // initialisation again while it waits for its own parallel work).
-        let normals = match &self.target {
-            Target::Mesh { mesh, bvh } => Some((
-                bvh,
-                self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
-            )),
-            Target::Shared(_) => None,
+        let normals: &[[f32; 3]] = match &self.target {
+            Target::Mesh { mesh, bvh } => self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
+            Target::Shared(_) => &[],
         };
         let chunks = out
             .t
@@ -154,7 +151,7 @@ impl RayQuery {
                     Target::Shared(scene) => scene.nearest_single(&plain, &lo, &hi, &mut hits),
                 }
                 for (i, h) in hits.iter().enumerate() {
-                    if let Some((bvh, normals)) = normals {
+                    if let Target::Mesh { bvh, .. } = &self.target {
                         // The leaf records and normals of hits a few rays ahead.
                         if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
                             prefetch(bvh.tris.as_ptr().wrapping_add(a as usize));
@@ -166,13 +163,13 @@ impl RayQuery {
                     }
                     t[i] = (h.t as f64 * rays[i].scale) as f32;
                     id[i] = h.triangle as i32;
-                    let (c, n) = match normals {
-                        Some((bvh, normals)) => {
+                    let (c, n) = match &self.target {
+                        Target::Mesh { bvh, .. } => {
                             let a = at[i] as usize;
                             (leaf_corners(&bvh.tris[a]), normals[a])
                         }
-                        None => {
-                            let (c, world) = self.corners(h, at[i]);
+                        Target::Shared(scene) => {
+                            let (c, world) = scene.triangle(h.triangle);
                             (c, unit_normal(world, c))
                         }
                     };
@@ -232,17 +229,6 @@ impl RayQuery {
             },
         )?;
         Ok(out)
-    }
-
-    /// The traced (f32, frame) and world (f64) corners of the hit `h`, for a mesh from its
-    /// leaf record at `at` in the BVH (just read by the traversal, so in cache; the mesh's own
-    /// arrays cost cache misses per hit on big meshes: the same f32 corners as
-    /// `Mesh::corners`).
-    fn corners(&self, h: &Hit, at: u32) -> ([Vec3; 3], [DVec3; 3]) {
-        match &self.target {
-            Target::Mesh { mesh, bvh } => leaf_world_corners(mesh, &bvh.tris[at as usize]),
-            Target::Shared(scene) => scene.triangle(h.triangle),
-        }
     }
 
     /// Checks the rays, then runs `f` in parallel on each [`TASK`] rays mapped into the local

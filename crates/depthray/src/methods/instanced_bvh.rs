@@ -65,7 +65,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bvh::{leaf_of, Bvh, WideNode, WIDTH};
+use super::bvh::{leaf_of, Bvh, Want, WideNode, WIDTH};
 use super::interface::{trace_rows, Counters, RenderOptions, Rendered, Renderer};
 use crate::camera::{Camera, Ray};
 use crate::error::Result;
@@ -433,14 +433,6 @@ impl SharedBvh {
         }
     }
 
-    /// The nearest hit of each scene-frame ray (merged triangle ids), on the calling thread.
-    pub fn nearest_rays(&self, rays: &[Ray]) -> Vec<Hit> {
-        let n = rays.len();
-        let mut out = vec![Hit::NONE; n];
-        self.nearest_single(rays, &vec![0.0; n], &vec![f32::INFINITY; n], &mut out);
-        out
-    }
-
     /// The nearest hit of each scene-frame ray with `t_lo[i] <= t <= t_hi[i]` (merged
     /// triangle ids: the merged mesh's hit bit for bit), one ray at a time on the calling
     /// thread. All slices have one entry per ray.
@@ -449,7 +441,7 @@ impl SharedBvh {
         assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
         for i in 0..n {
-            out[i] = seek_plain(self, &rays[i], Seek::Nearest, t_lo[i], t_hi[i], &mut stacks).best;
+            out[i] = seek_plain(self, &rays[i], Want::Nearest, t_lo[i], t_hi[i], &mut stacks).best;
         }
     }
 
@@ -460,7 +452,7 @@ impl SharedBvh {
         assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
         for i in 0..n {
-            out[i] = seek_plain(self, &rays[i], Seek::Any, t_lo[i], t_hi[i], &mut stacks).done;
+            out[i] = seek_plain(self, &rays[i], Want::Any, t_lo[i], t_hi[i], &mut stacks).done;
         }
     }
 
@@ -470,34 +462,26 @@ impl SharedBvh {
         assert!(out.len() == rays.len());
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
         for (o, r) in out.iter_mut().zip(rays) {
-            *o = seek_plain(self, r, Seek::All, 0.0, f32::INFINITY, &mut stacks).count;
+            *o = seek_plain(self, r, Want::All, 0.0, f32::INFINITY, &mut stacks).count;
         }
     }
 }
 
-/// What a traversal looks for: the nearest hit, any hit, or every hit (counted).
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Seek {
-    Nearest,
-    Any,
-    All,
-}
-
 /// A traversal's state: what it seeks within `[t_lo, t_hi]` and what it found.
 struct Seeker {
-    seek: Seek,
+    want: Want,
     t_lo: f32,
     t_hi: f32,
     best: Hit,
     count: u32,
-    /// Set by the first hit of [`Seek::Any`]: nothing more to find.
+    /// Set by the first hit of [`Want::Any`]: nothing more to find.
     done: bool,
 }
 
 impl Seeker {
-    fn new(seek: Seek, t_lo: f32, t_hi: f32) -> Seeker {
+    fn new(want: Want, t_lo: f32, t_hi: f32) -> Seeker {
         Seeker {
-            seek,
+            want,
             t_lo,
             t_hi,
             best: Hit::NONE,
@@ -509,9 +493,9 @@ impl Seeker {
     /// Boxes entered beyond this cannot hold a hit sought (see the module docs, point 4).
     #[inline(always)]
     fn limit(&self) -> f32 {
-        match self.seek {
-            Seek::Nearest => self.best.t.min(self.t_hi) * T_SLACK,
-            Seek::Any | Seek::All => self.t_hi * T_SLACK,
+        match self.want {
+            Want::Nearest => self.best.t.min(self.t_hi) * T_SLACK,
+            Want::Any | Want::All => self.t_hi * T_SLACK,
         }
     }
 
@@ -521,14 +505,14 @@ impl Seeker {
         if t < self.t_lo || t > self.t_hi {
             return false;
         }
-        match self.seek {
-            Seek::Nearest => self.best.update(t, id),
-            Seek::Any => {
+        match self.want {
+            Want::Nearest => self.best.update(t, id),
+            Want::Any => {
                 self.best = Hit { t, triangle: id };
                 self.done = true;
                 true
             }
-            Seek::All => {
+            Want::All => {
                 self.count += 1;
                 true
             }
@@ -560,7 +544,7 @@ type Stacks = (Vec<(u32, f32)>, Vec<(u32, f32)>);
 
 crate::simd_dispatch! {
     fn nearest_plain(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
-        let mut seek = Seeker::new(Seek::Nearest, 0.0, f32::INFINITY);
+        let mut seek = Seeker::new(Want::Nearest, 0.0, f32::INFINITY);
         bvh.trace::<false>(ray, &mut seek, stacks, c);
         seek.best
     }
@@ -568,15 +552,15 @@ crate::simd_dispatch! {
 
 crate::simd_dispatch! {
     fn nearest_stats(bvh: &SharedBvh, ray: &Ray, stacks: &mut Stacks, c: &mut Counters) -> Hit {
-        let mut seek = Seeker::new(Seek::Nearest, 0.0, f32::INFINITY);
+        let mut seek = Seeker::new(Want::Nearest, 0.0, f32::INFINITY);
         bvh.trace::<true>(ray, &mut seek, stacks, c);
         seek.best
     }
 }
 
 crate::simd_dispatch! {
-    fn seek_plain(bvh: &SharedBvh, ray: &Ray, seek: Seek, t_lo: f32, t_hi: f32, stacks: &mut Stacks) -> Seeker {
-        let mut s = Seeker::new(seek, t_lo, t_hi);
+    fn seek_plain(bvh: &SharedBvh, ray: &Ray, want: Want, t_lo: f32, t_hi: f32, stacks: &mut Stacks) -> Seeker {
+        let mut s = Seeker::new(want, t_lo, t_hi);
         bvh.trace::<false>(ray, &mut s, stacks, &mut Counters::default());
         s
     }

@@ -32,9 +32,10 @@ use crate::camera::Ray;
 use crate::intersect::{Hit, PreparedRay};
 use crate::simd::{prefetch, ray_boxes8, SlabRay};
 
-/// What a traversal looks for.
+/// What a traversal looks for: the nearest hit, any hit, or every hit (counted). Also the
+/// vocabulary of the shared-instances traversal (`methods::instanced_bvh`).
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Want {
+pub(crate) enum Want {
     Nearest,
     Any,
     All,
