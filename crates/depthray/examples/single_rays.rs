@@ -15,7 +15,7 @@ use std::time::Instant;
 use depthray::camera::Ray;
 use depthray::geom::DVec3;
 use depthray::intersect::{Hit, PreparedRay};
-use depthray::methods::bvh::Bvh;
+use depthray::methods::bvh::{Bvh, RayBounds};
 use depthray::query::RayQuery;
 use depthray::test_util::hash01;
 
@@ -104,9 +104,8 @@ fn main() {
             }
         })
         .collect();
-    let (lo_t, hi_t) = (vec![0.0f32; n], vec![f32::INFINITY; n]);
     let mut hits = vec![Hit::NONE; n];
-    let st = bvh.nearest_single_counted(&rays, &lo_t, &hi_t, &mut hits);
+    let st = bvh.nearest_single_counted(&rays, RayBounds::Whole, &mut hits);
     let hit = hits.iter().filter(|h| h.is_hit()).count();
     println!(
         "per ray: {:.2} nodes, {:.2} leaves, {:.2} triangles; {:.1} % hit",
@@ -133,7 +132,7 @@ fn main() {
     let mut at = vec![0u32; n];
     pool.install(|| {
         let (t, _) = best_of(3, || {
-            bvh.nearest_single(&rays, &lo_t, &hi_t, &mut hits, &mut at);
+            bvh.nearest_single(&rays, RayBounds::Whole, &mut hits, &mut at);
         });
         println!("traversal     {:7.1} ns/ray", t * 1e9 / n as f64);
         // The same rays ordered by the triangle they hit: the most coherent order there is.
@@ -142,7 +141,7 @@ fn main() {
         let sorted: Vec<Ray> = idx.iter().map(|&i| rays[i]).collect();
         let mut h2 = vec![Hit::NONE; n];
         let (t, _) = best_of(3, || {
-            bvh.nearest_single(&sorted, &lo_t, &hi_t, &mut h2, &mut at);
+            bvh.nearest_single(&sorted, RayBounds::Whole, &mut h2, &mut at);
         });
         println!(
             "traversal, rays sorted by hit {:7.1} ns/ray",

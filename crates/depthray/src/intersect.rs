@@ -16,6 +16,7 @@
 
 use crate::camera::Ray;
 use crate::geom::Vec3;
+use crate::simd::TriLanes;
 
 /// A ray prepared for the watertight test: the permutation and shear that make its direction
 /// the +z axis.
@@ -70,29 +71,28 @@ impl Hit {
 impl PreparedRay {
     #[inline]
     pub fn new(ray: &Ray) -> PreparedRay {
-        let d = ray.dir;
-        let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
-        let kz = if ax > ay && ax > az {
+        // Selects rather than branches (the axes of incoherent rays are unpredictable): kz is
+        // the axis of the largest |component| (the first of equals), kx and ky follow it
+        // cyclically, swapped where that component is negative to keep the winding of the
+        // sheared frame right-handed.
+        let d = ray.dir.to_array();
+        let a = d.map(f32::abs);
+        let x_largest = (a[0] > a[1]) & (a[0] > a[2]);
+        let kz = if x_largest {
             0
-        } else if ay > az {
-            1
         } else {
-            2
+            2 - (a[1] > a[2]) as usize
         };
-        let mut kx = if kz == 2 { 0 } else { kz + 1 };
-        let mut ky = if kx == 2 { 0 } else { kx + 1 };
-        // Keep the winding of the sheared frame right-handed.
-        if d.axis(kz) < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
-        let dz = d.axis(kz);
+        let dz = d[kz];
+        let (kx, ky) = ([1, 2, 0][kz], [2, 0, 1][kz]);
+        let (kx, ky) = if dz < 0.0 { (ky, kx) } else { (kx, ky) };
         PreparedRay {
             origin: ray.origin,
             kx,
             ky,
             kz,
-            sx: d.axis(kx) / dz,
-            sy: d.axis(ky) / dz,
+            sx: d[kx] / dz,
+            sy: d[ky] / dz,
             sz: 1.0 / dz,
         }
     }
@@ -125,7 +125,7 @@ impl PreparedRay {
     /// The test itself: `(t, [u, v, w], det)` of a hit, the edge functions weighting `p0`,
     /// `p1`, `p2`.
     #[inline(always)]
-    fn solve(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, [f32; 3], f32)> {
+    pub(crate) fn solve(&self, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<(f32, [f32; 3], f32)> {
         // Index arrays rather than `Vec3::axis` (a match per access): this loop is the
         // innermost of `naive`, and the branches of the match made it about twice as slow.
         let a = (p0 - self.origin).to_array();
@@ -236,32 +236,50 @@ impl PreparedRay {
 impl PreparedRay {
     /// The watertight test against `N` triangles at once (`p[lane][3 * corner + axis]`, as in
     /// a BVH leaf), the same operations in the same order as [`PreparedRay::intersect`], laid
-    /// out as lane loops for the compiler to vectorise. Returns per lane `t` (`+inf` where it
-    /// misses) and the mask of lanes where an edge function rounded to zero: those need the
-    /// f64 fallback, so the caller redoes them with [`PreparedRay::intersect`].
+    /// out as lane loops for the compiler to vectorise. Lanes flagged `on_edge` need the f64
+    /// fallback, so the caller redoes them with [`PreparedRay::intersect`].
     #[inline(always)]
-    pub fn intersect_lanes<const N: usize>(&self, p: [&[f32; 9]; N]) -> ([f32; N], u32) {
+    pub fn intersect_lanes<const N: usize>(&self, p: [&[f32; 9]; N]) -> TriLanes<N> {
         let (kx, ky, kz) = (self.kx, self.ky, self.kz);
         let o = self.origin.to_array();
         let (ox, oy, oz) = (o[kx], o[ky], o[kz]);
-        let mut t_out = [f32::INFINITY; N];
-        let mut zero = 0u32;
-        for l in 0..N {
-            let q = p[l];
+        let mut out = TriLanes {
+            t: [f32::INFINITY; N],
+            v: [0.0; N],
+            w: [0.0; N],
+            det: [0.0; N],
+            hit: 0,
+            on_edge: 0,
+        };
+        for (l, q) in p.into_iter().enumerate() {
             let corner = |c: usize| [q[3 * c + kx], q[3 * c + ky], q[3 * c + kz]];
-            let (t, z) = self.lane(corner(0), corner(1), corner(2), [ox, oy, oz]);
-            zero |= (z as u32) << l;
-            t_out[l] = t;
+            let e = self.lane(corner(0), corner(1), corner(2), [ox, oy, oz]);
+            out.on_edge |= (e.on_edge as u32) << l;
+            out.hit |= ((e.t < f32::INFINITY) as u32) << l;
+            (out.t[l], out.v[l], out.w[l], out.det[l]) = (e.t, e.v, e.w, e.det);
         }
-        (t_out, zero)
+        out
+    }
+
+    /// [`PreparedRay::intersect_lanes`] on four triangles, through the SIMD kernel
+    /// ([`crate::simd::ray_triangles4`]) where the level has one.
+    #[inline(always)]
+    pub fn intersect4(&self, p: [&[f32; 9]; 4]) -> TriLanes<4> {
+        let o = self.origin.to_array();
+        let sheared = crate::simd::ShearedRay {
+            k: [self.kx, self.ky, self.kz],
+            o: [o[self.kx], o[self.ky], o[self.kz]],
+            s: [self.sx, self.sy, self.sz],
+        };
+        crate::simd::ray_triangles4(p, &sheared).unwrap_or_else(|| self.intersect_lanes::<4>(p))
     }
 
     /// The watertight test's arithmetic for one triangle, as [`PreparedRay::intersect`] does it
     /// (the same operations in the same order), written for lane loops: corners and origin
-    /// already permuted to `[kx, ky, kz]`. Returns `t` (`+inf` for a miss) and whether an edge
-    /// function rounded to zero (then only the f64 fallback of `intersect` decides).
+    /// already permuted to `[kx, ky, kz]`. `t` is `+inf` for a miss; with `on_edge` (an edge
+    /// function rounded to zero) only the f64 fallback of `intersect` decides.
     #[inline(always)]
-    fn lane(&self, a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3]) -> (f32, bool) {
+    fn lane(&self, a: [f32; 3], b: [f32; 3], c: [f32; 3], o: [f32; 3]) -> Lane {
         let (az, bz, cz) = (a[2] - o[2], b[2] - o[2], c[2] - o[2]);
         let ax = (a[0] - o[0]) - self.sx * az;
         let ay = (a[1] - o[1]) - self.sy * az;
@@ -272,13 +290,28 @@ impl PreparedRay {
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
-        let zero = (u == 0.0) | (v == 0.0) | (w == 0.0);
+        let on_edge = (u == 0.0) | (v == 0.0) | (w == 0.0);
         let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
         let det = u + v + w;
         let t = ((u * az + v * bz + w * cz) * self.sz) / det;
         let ok = !mixed & (det != 0.0) & (t > 0.0) & (t < f32::INFINITY);
-        (if ok { t } else { f32::INFINITY }, zero)
+        Lane {
+            t: if ok { t } else { f32::INFINITY },
+            v,
+            w,
+            det,
+            on_edge,
+        }
     }
+}
+
+/// One lane of [`PreparedRay::lane`].
+struct Lane {
+    t: f32,
+    v: f32,
+    w: f32,
+    det: f32,
+    on_edge: bool,
 }
 
 crate::simd_dispatch! {
@@ -317,14 +350,14 @@ impl PreparedRay {
             let mut t_out = [f32::INFINITY; SOA_LANES];
             let mut zero = false;
             for l in 0..SOA_LANES {
-                let (t, z) = self.lane(
+                let e = self.lane(
                     [ax_[l], ay_[l], az_[l]],
                     [bx_[l], by_[l], bz_[l]],
                     [cx_[l], cy_[l], cz_[l]],
                     [ox, oy, oz],
                 );
-                zero |= z;
-                t_out[l] = t;
+                zero |= e.on_edge;
+                t_out[l] = e.t;
             }
             if zero {
                 for i in r {
@@ -465,8 +498,15 @@ mod tests {
         assert_eq!(updates, 5);
     }
 
+    crate::simd_dispatch! {
+        fn intersect4_dispatch(r: &PreparedRay, p: [&[f32; 9]; 4]) -> TriLanes<4> {
+            r.intersect4(p)
+        }
+    }
+
     /// `intersect_lanes` equals `intersect` bit for bit on every lane that needs no f64
-    /// fallback, and flags the lanes that do.
+    /// fallback, and flags the lanes that do; `intersect4` (the SIMD kernel at the level in
+    /// use, the tests run at every level) equals `intersect_lanes`.
     #[test]
     fn lanes_match_one_at_a_time() {
         let mesh = crate::test_util::perturbed_icosphere(2, 1.0, 0.2);
@@ -492,7 +532,15 @@ mod tests {
                 })
             };
             for block in tris.chunks_exact(4) {
-                let (t, zero) = r.intersect_lanes::<4>(std::array::from_fn(|l| &block[l]));
+                let lanes = r.intersect_lanes::<4>(std::array::from_fn(|l| &block[l]));
+                let (t, zero) = (lanes.t, lanes.on_edge);
+                // The SIMD kernel of the level in use is the lane loop, bit for bit.
+                let simd = intersect4_dispatch(&r, std::array::from_fn(|l| &block[l]));
+                let bits = |x: &TriLanes<4>| [x.t, x.v, x.w, x.det].map(|a| a.map(f32::to_bits));
+                assert_eq!(bits(&simd), bits(&lanes));
+                assert_eq!((simd.hit, simd.on_edge), (lanes.hit, lanes.on_edge));
+                let finite = (0..4).fold(0u32, |m, l| m | ((t[l] < f32::INFINITY) as u32) << l);
+                assert_eq!(lanes.hit, finite);
                 for (l, p) in block.iter().enumerate() {
                     let c = |i: usize| Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
                     let want = r.intersect(c(0), c(1), c(2));

@@ -28,7 +28,7 @@ use crate::frame::{pow2, Frame};
 use crate::geom::{DVec3, Vec3};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
-use crate::methods::bvh::{Bvh, LeafTri};
+use crate::methods::bvh::{Bvh, LeafTri, RayBounds};
 use crate::methods::instanced_bvh::SharedBvh;
 use crate::simd::prefetch;
 use std::sync::{Arc, OnceLock};
@@ -69,10 +69,29 @@ pub struct RayHits {
 }
 
 /// One ray in the local frame: the f32 ray and the factor turning its `t` into world `t`.
-struct LocalRay {
-    ray: Ray,
-    /// `t_world = t_local * scale` (a power of two).
-    scale: f64,
+/// Rays mapped into the local frame, as two arrays (the rays are what the traversal reads).
+#[derive(Default)]
+struct LocalRays {
+    rays: Vec<Ray>,
+    /// `t_world = t_local * scale[i]` (a power of two).
+    scale: Vec<f64>,
+}
+
+impl LocalRays {
+    fn with_capacity(n: usize) -> LocalRays {
+        LocalRays {
+            rays: Vec::with_capacity(n),
+            scale: Vec::with_capacity(n),
+        }
+    }
+}
+
+/// The bounds of [`local_bounds`] as the traversal takes them.
+fn ray_bounds(b: &Option<(Vec<f32>, Vec<f32>)>) -> RayBounds<'_> {
+    match b {
+        None => RayBounds::Whole,
+        Some((lo, hi)) => RayBounds::PerRay { lo, hi },
+    }
 }
 
 impl RayQuery {
@@ -139,16 +158,17 @@ impl RayQuery {
             origins,
             directions,
             chunks,
-            |rays, (((t, id), uv), normal)| {
-                let (lo, hi) = local_bounds(rays, t_min, t_max);
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+            |local, (((t, id), uv), normal)| {
+                let bounds = local_bounds(local, t_min, t_max);
+                let bounds = ray_bounds(&bounds);
+                let rays = &local.rays;
                 let mut hits = vec![Hit::NONE; rays.len()];
                 let mut at = vec![0; rays.len()];
                 match &self.target {
                     Target::Mesh { bvh, .. } => {
-                        bvh.nearest_single(&plain, &lo, &hi, &mut hits, &mut at)
+                        bvh.nearest_single_uv(rays, bounds, &mut hits, &mut at, uv)
                     }
-                    Target::Shared(scene) => scene.nearest_single(&plain, &lo, &hi, &mut hits),
+                    Target::Shared(scene) => scene.nearest_single(rays, bounds, &mut hits),
                 }
                 for (i, h) in hits.iter().enumerate() {
                     if let Target::Mesh { bvh, .. } = &self.target {
@@ -161,22 +181,21 @@ impl RayQuery {
                     if !h.is_hit() {
                         continue;
                     }
-                    t[i] = (h.t as f64 * rays[i].scale) as f32;
+                    t[i] = (h.t as f64 * local.scale[i]) as f32;
                     id[i] = h.triangle as i32;
-                    let (c, n) = match &self.target {
-                        Target::Mesh { bvh, .. } => {
-                            let a = at[i] as usize;
-                            (leaf_corners(&bvh.tris[a]), normals[a])
-                        }
+                    normal[i] = match &self.target {
+                        // The barycentrics came with the hit.
+                        Target::Mesh { .. } => normals[at[i] as usize],
                         Target::Shared(scene) => {
                             let (c, world) = scene.triangle(h.triangle);
-                            (c, unit_normal(world, c))
+                            if let Some(b) =
+                                PreparedRay::new(&rays[i]).barycentrics(c[0], c[1], c[2])
+                            {
+                                uv[i] = b;
+                            }
+                            unit_normal(world, c)
                         }
                     };
-                    if let Some(b) = PreparedRay::new(&rays[i].ray).barycentrics(c[0], c[1], c[2]) {
-                        uv[i] = b;
-                    }
-                    normal[i] = n;
                 }
             },
         )?;
@@ -197,12 +216,12 @@ impl RayQuery {
             origins,
             directions,
             out.par_chunks_mut(TASK),
-            |rays, out| {
-                let (lo, hi) = local_bounds(rays, t_min, t_max);
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
+            |local, out| {
+                let bounds = local_bounds(local, t_min, t_max);
+                let bounds = ray_bounds(&bounds);
                 match &self.target {
-                    Target::Mesh { bvh, .. } => bvh.any_hit_single(&plain, &lo, &hi, out),
-                    Target::Shared(scene) => scene.any_hit_single(&plain, &lo, &hi, out),
+                    Target::Mesh { bvh, .. } => bvh.any_hit_single(&local.rays, bounds, out),
+                    Target::Shared(scene) => scene.any_hit_single(&local.rays, bounds, out),
                 }
             },
         )?;
@@ -220,12 +239,9 @@ impl RayQuery {
             origins,
             directions,
             out.par_chunks_mut(TASK),
-            |rays, out| {
-                let plain: Vec<Ray> = rays.iter().map(|r| r.ray).collect();
-                match &self.target {
-                    Target::Mesh { bvh, .. } => bvh.count_hits_single(&plain, out),
-                    Target::Shared(scene) => scene.count_hits_single(&plain, out),
-                }
+            |local, out| match &self.target {
+                Target::Mesh { bvh, .. } => bvh.count_hits_single(&local.rays, out),
+                Target::Shared(scene) => scene.count_hits_single(&local.rays, out),
             },
         )?;
         Ok(out)
@@ -241,7 +257,7 @@ impl RayQuery {
         origins: &[[f64; 3]],
         directions: &[[f64; 3]],
         outs: impl IndexedParallelIterator<Item = O>,
-        f: impl Fn(&[LocalRay], O) + Sync + Send,
+        f: impl Fn(&LocalRays, O) + Sync + Send,
     ) -> Result<()> {
         if origins.len() != directions.len() {
             return Err(Error::arg(format!(
@@ -257,16 +273,20 @@ impl RayQuery {
         let bad = outs
             .enumerate()
             .map_init(
-                || Vec::with_capacity(TASK),
-                |rays, (k, out)| {
-                    rays.clear();
+                || LocalRays::with_capacity(TASK),
+                |local, (k, out)| {
+                    local.rays.clear();
+                    local.scale.clear();
                     for i in k * TASK..(k * TASK + TASK).min(n) {
                         match local_ray(&frame, origins[i], directions[i]) {
-                            Some(r) => rays.push(r),
+                            Some((r, scale)) => {
+                                local.rays.push(r);
+                                local.scale.push(scale);
+                            }
                             None => return Some(i),
                         }
                     }
-                    f(rays, out);
+                    f(local, out);
                     None
                 },
             )
@@ -351,7 +371,7 @@ const CONTAINS_DIRECTIONS: [[f64; 3]; 3] = [
 ];
 
 /// `o + t d` in `frame`, rounded once to f32; `None` for a zero direction.
-fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<LocalRay> {
+fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<(Ray, f64)> {
     let d = DVec3::from_array(d);
     let len = d.length();
     if len == 0.0 {
@@ -383,28 +403,29 @@ fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<LocalRay> {
     if dir.x == 0.0 && dir.y == 0.0 && dir.z == 0.0 {
         return None;
     }
-    Some(LocalRay {
-        ray: Ray {
+    Some((
+        Ray {
             origin: frame.to_local(DVec3::from_array(o)).as_f32(),
             dir,
         },
         // o + t d = o + t' (d 2^j) in world units; local t'' = t' / 2^e.
-        scale: pow2(frame.exponent + j),
-    })
+        pow2(frame.exponent + j),
+    ))
 }
 
 /// The interval `[t_min, t_max]` in each ray's local units as f32, exactly: for an f32 `t`,
 /// `lo <= t <= hi` holds if and only if `t_min <= t * scale <= t_max` (the division by a power
-/// of two is exact in f64; the bounds are the nearest f32 inside).
-fn local_bounds(rays: &[LocalRay], t_min: f64, t_max: f64) -> (Vec<f32>, Vec<f32>) {
+/// of two is exact in f64; the bounds are the nearest f32 inside); `None` for `[0, inf]`.
+fn local_bounds(rays: &LocalRays, t_min: f64, t_max: f64) -> Option<(Vec<f32>, Vec<f32>)> {
     if t_min == 0.0 && t_max == f64::INFINITY {
         // The default interval, the same in every ray's units.
-        return (vec![0.0; rays.len()], vec![f32::INFINITY; rays.len()]);
+        return None;
     }
     let lo = rays
+        .scale
         .iter()
-        .map(|r| {
-            let x = t_min / r.scale;
+        .map(|&scale| {
+            let x = t_min / scale;
             let f = x as f32;
             if (f as f64) < x {
                 next_up(f)
@@ -414,9 +435,10 @@ fn local_bounds(rays: &[LocalRay], t_min: f64, t_max: f64) -> (Vec<f32>, Vec<f32
         })
         .collect();
     let hi = rays
+        .scale
         .iter()
-        .map(|r| {
-            let x = t_max / r.scale;
+        .map(|&scale| {
+            let x = t_max / scale;
             let f = x as f32;
             if (f as f64) > x {
                 -next_up(-f)
@@ -425,7 +447,7 @@ fn local_bounds(rays: &[LocalRay], t_min: f64, t_max: f64) -> (Vec<f32>, Vec<f32
             }
         })
         .collect();
-    (lo, hi)
+    Some((lo, hi))
 }
 
 fn next_up(x: f32) -> f32 {

@@ -178,6 +178,159 @@ unsafe fn ray_boxes8_avx2(
     (_mm256_movemask_ps(hit) as u32, out)
 }
 
+/// A ray as [`ray_triangles4`] takes it: the watertight test's axis permutation
+/// `k = [kx, ky, kz]` (its direction's largest component is `kz`), the origin's permuted
+/// coordinates `o = [o[kx], o[ky], o[kz]]` and the shear `s = [sx, sy, sz]` (see
+/// [`crate::intersect::PreparedRay`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ShearedRay {
+    pub k: [usize; 3],
+    pub o: [f32; 3],
+    pub s: [f32; 3],
+}
+
+/// What the watertight test finds on a few triangles at once, per lane: `t` (`+inf` for a
+/// miss), the edge functions `v`, `w` (weights of the second and third corners) and their sum
+/// with the first's, `det`; the mask of lanes that hit, and the mask of lanes where an edge
+/// function rounded to zero (only the f64 fallback decides those, so their other fields are
+/// not the test's answer).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriLanes<const N: usize> {
+    pub t: [f32; N],
+    pub v: [f32; N],
+    pub w: [f32; N],
+    pub det: [f32; N],
+    pub hit: u32,
+    pub on_edge: u32,
+}
+
+/// The watertight test of one ray against four triangles (`p[lane][3 * corner + axis]`, as a
+/// BVH leaf holds them), where the level has a kernel for it (AVX2 and above). `None` at the
+/// baseline level: the caller runs [`crate::intersect::PreparedRay::intersect_lanes`], whose
+/// lane loop this kernel equals bit for bit (the same IEEE operations in the same order).
+#[inline(always)]
+pub fn ray_triangles4(p: [&[f32; 9]; 4], r: &ShearedRay) -> Option<TriLanes<4>> {
+    #[cfg(target_arch = "x86_64")]
+    if level() >= SimdLevel::Avx2 {
+        // SAFETY: the level is at least AVX2, so the CPU has it.
+        return Some(unsafe { ray_triangles4_avx2(p, r) });
+    }
+    let _ = (p, r);
+    None
+}
+
+/// Corner `j` of four triangles, permuted to the ray's `[kx, ky, kz]` and transposed: the
+/// lanes of each returned vector are the four triangles. Each corner is one unaligned load
+/// inside its `[f32; 9]` (corner 2 starts a float early, so its control is shifted by one)
+/// and one in-register permutation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn permuted_corner(
+    p: [&[f32; 9]; 4],
+    j: usize,
+    ctl: std::arch::x86_64::__m128i,
+) -> [std::arch::x86_64::__m128; 3] {
+    use std::arch::x86_64::*;
+    let start = if j < 2 { 3 * j } else { 5 };
+    // SAFETY: `start + 4 <= 9`: each load lies inside its triangle's nine floats.
+    let (r0, r1, r2, r3) = unsafe {
+        (
+            _mm_permutevar_ps(_mm_loadu_ps(p[0].as_ptr().add(start)), ctl),
+            _mm_permutevar_ps(_mm_loadu_ps(p[1].as_ptr().add(start)), ctl),
+            _mm_permutevar_ps(_mm_loadu_ps(p[2].as_ptr().add(start)), ctl),
+            _mm_permutevar_ps(_mm_loadu_ps(p[3].as_ptr().add(start)), ctl),
+        )
+    };
+    let lo01 = _mm_unpacklo_ps(r0, r1);
+    let lo23 = _mm_unpacklo_ps(r2, r3);
+    let hi01 = _mm_unpackhi_ps(r0, r1);
+    let hi23 = _mm_unpackhi_ps(r2, r3);
+    [
+        _mm_movelh_ps(lo01, lo23),
+        _mm_movehl_ps(lo23, lo01),
+        _mm_movelh_ps(hi01, hi23),
+    ]
+}
+
+/// [`ray_triangles4`] with AVX intrinsics on 128-bit vectors (four lanes: most leaves hold at
+/// most four triangles). The lane loop compiled to one scalar load per permuted coordinate
+/// and a mask built bit by bit, about three times the instructions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn ray_triangles4_avx2(p: [&[f32; 9]; 4], r: &ShearedRay) -> TriLanes<4> {
+    use std::arch::x86_64::*;
+    let [kx, ky, kz] = r.k.map(|k| k as i32);
+    let ctl = _mm_setr_epi32(kx, ky, kz, 0);
+    let ctl2 = _mm_setr_epi32(kx + 1, ky + 1, kz + 1, 0);
+    // SAFETY: AVX2 is enabled in this function.
+    let ([ax, ay, az], [bx, by, bz], [cx, cy, cz]) = unsafe {
+        (
+            permuted_corner(p, 0, ctl),
+            permuted_corner(p, 1, ctl),
+            permuted_corner(p, 2, ctl2),
+        )
+    };
+    let [ox, oy, oz] = r.o.map(|x| _mm_set1_ps(x));
+    let [sx, sy, sz] = r.s.map(|x| _mm_set1_ps(x));
+    let zero = _mm_setzero_ps();
+    let (az, bz, cz) = (_mm_sub_ps(az, oz), _mm_sub_ps(bz, oz), _mm_sub_ps(cz, oz));
+    let ax = _mm_sub_ps(_mm_sub_ps(ax, ox), _mm_mul_ps(sx, az));
+    let ay = _mm_sub_ps(_mm_sub_ps(ay, oy), _mm_mul_ps(sy, az));
+    let bx = _mm_sub_ps(_mm_sub_ps(bx, ox), _mm_mul_ps(sx, bz));
+    let by = _mm_sub_ps(_mm_sub_ps(by, oy), _mm_mul_ps(sy, bz));
+    let cx = _mm_sub_ps(_mm_sub_ps(cx, ox), _mm_mul_ps(sx, cz));
+    let cy = _mm_sub_ps(_mm_sub_ps(cy, oy), _mm_mul_ps(sy, cz));
+    let u = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
+    let v = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
+    let w = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
+    let on_edge = _mm_or_ps(
+        _mm_or_ps(_mm_cmpeq_ps(u, zero), _mm_cmpeq_ps(v, zero)),
+        _mm_cmpeq_ps(w, zero),
+    );
+    let neg = _mm_or_ps(
+        _mm_or_ps(_mm_cmplt_ps(u, zero), _mm_cmplt_ps(v, zero)),
+        _mm_cmplt_ps(w, zero),
+    );
+    let pos = _mm_or_ps(
+        _mm_or_ps(_mm_cmpgt_ps(u, zero), _mm_cmpgt_ps(v, zero)),
+        _mm_cmpgt_ps(w, zero),
+    );
+    let det = _mm_add_ps(_mm_add_ps(u, v), w);
+    let num = _mm_add_ps(
+        _mm_add_ps(_mm_mul_ps(u, az), _mm_mul_ps(v, bz)),
+        _mm_mul_ps(w, cz),
+    );
+    let t = _mm_div_ps(_mm_mul_ps(num, sz), det);
+    let inf = _mm_set1_ps(f32::INFINITY);
+    // `det != 0` is true for NaN (unordered), as in the lane loop; the other comparisons are
+    // ordered (false for NaN).
+    let ok = _mm_andnot_ps(
+        _mm_and_ps(neg, pos),
+        _mm_and_ps(
+            _mm_cmpneq_ps(det, zero),
+            _mm_and_ps(_mm_cmpgt_ps(t, zero), _mm_cmplt_ps(t, inf)),
+        ),
+    );
+    let mut out = TriLanes {
+        t: [0.0; 4],
+        v: [0.0; 4],
+        w: [0.0; 4],
+        det: [0.0; 4],
+        hit: _mm_movemask_ps(ok) as u32,
+        on_edge: _mm_movemask_ps(on_edge) as u32,
+    };
+    // SAFETY: each array holds 4 f32s.
+    unsafe {
+        _mm_storeu_ps(out.t.as_mut_ptr(), _mm_blendv_ps(inf, t, ok));
+        _mm_storeu_ps(out.v.as_mut_ptr(), v);
+        _mm_storeu_ps(out.w.as_mut_ptr(), w);
+        _mm_storeu_ps(out.det.as_mut_ptr(), det);
+    }
+    out
+}
+
 /// The best level this CPU supports.
 pub fn detected() -> SimdLevel {
     #[cfg(target_arch = "x86_64")]

@@ -65,7 +65,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::bvh::{leaf_of, Bvh, Want, WideNode, WIDTH};
+use super::bvh::{leaf_of, Bvh, RayBounds, Want, WideNode, WIDTH};
 use super::interface::{trace_rows, Counters, RenderOptions, Rendered, Renderer};
 use crate::camera::{Camera, Ray};
 use crate::error::Result;
@@ -433,26 +433,27 @@ impl SharedBvh {
         }
     }
 
-    /// The nearest hit of each scene-frame ray with `t_lo[i] <= t <= t_hi[i]` (merged
-    /// triangle ids: the merged mesh's hit bit for bit), one ray at a time on the calling
-    /// thread. All slices have one entry per ray.
-    pub fn nearest_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) {
-        let n = rays.len();
-        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
+    /// The nearest hit of each scene-frame ray within its bounds (merged triangle ids: the
+    /// merged mesh's hit bit for bit), one ray at a time on the calling thread. `out` has one
+    /// entry per ray.
+    pub fn nearest_single(&self, rays: &[Ray], bounds: RayBounds, out: &mut [Hit]) {
+        bounds.check(rays.len());
+        assert!(out.len() == rays.len());
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
-        for i in 0..n {
-            out[i] = seek_plain(self, &rays[i], Want::Nearest, t_lo[i], t_hi[i], &mut stacks).best;
+        for (i, (o, r)) in out.iter_mut().zip(rays).enumerate() {
+            let (lo, hi) = bounds.of(i);
+            *o = seek_plain(self, r, Want::Nearest, lo, hi, &mut stacks).best;
         }
     }
 
-    /// Whether each scene-frame ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at
-    /// the first hit).
-    pub fn any_hit_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) {
-        let n = rays.len();
-        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n);
+    /// Whether each scene-frame ray hits anything within its bounds (stops at the first hit).
+    pub fn any_hit_single(&self, rays: &[Ray], bounds: RayBounds, out: &mut [bool]) {
+        bounds.check(rays.len());
+        assert!(out.len() == rays.len());
         let mut stacks = (Vec::with_capacity(64), Vec::with_capacity(64));
-        for i in 0..n {
-            out[i] = seek_plain(self, &rays[i], Want::Any, t_lo[i], t_hi[i], &mut stacks).done;
+        for (i, (o, r)) in out.iter_mut().zip(rays).enumerate() {
+            let (lo, hi) = bounds.of(i);
+            *o = seek_plain(self, r, Want::Any, lo, hi, &mut stacks).done;
         }
     }
 

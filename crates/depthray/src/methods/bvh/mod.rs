@@ -10,7 +10,7 @@ mod wide;
 
 pub use build::{BinNode, BinaryBvh, BuildStats, BINS, MAX_LEAF, MAX_TRIANGLES};
 pub use packet::{LANES, PACKET_H, PACKET_W};
-pub use single::SingleStats;
 pub(crate) use single::Want;
+pub use single::{RayBounds, SingleStats};
 pub use traverse::{BvhMethod, TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS};
 pub use wide::{leaf_of, Bvh, LeafTri, WideNode, WIDTH};

@@ -6,7 +6,7 @@
 //! distances and the best hit scaled by [`BOX_SLACK`], NaN slab distances counting as inside,
 //! as in [`super::packet::Packet::ray_box`]), the ray going on into its nearest hit child and
 //! the other hit children pushed farthest first, and in the leaves the shared watertight test
-//! four triangles at a time ([`PreparedRay::intersect_lanes`], the f64 fallback through
+//! four triangles at a time ([`PreparedRay::intersect4`], the f64 fallback through
 //! [`PreparedRay::intersect`]) under the shared tie rule. So the nearest hit of a ray is
 //! `naive`'s bit for bit.
 //!
@@ -56,8 +56,8 @@ fn children(n: &WideNode, r: &SlabRay, t_lo: f32, limit: f32) -> (u32, [f32; WID
     ray_boxes8(&n.lo, &n.hi, r, t_lo, limit, BOX_SLACK)
 }
 
-/// Triangles per leaf-test kernel call ([`PreparedRay::intersect_lanes`]): most leaves hold
-/// at most four.
+/// Triangles per leaf-test kernel call ([`PreparedRay::intersect4`]): most leaves hold at
+/// most four.
 const LEAF_LANES: usize = 4;
 
 /// What [`Bvh::nearest_single_counted`] counts, summed over its rays.
@@ -71,13 +71,38 @@ pub struct SingleStats {
     pub triangles: u64,
 }
 
+/// Each ray's interval `[t_lo, t_hi]` of the ray parameter: `[0, inf]` for every ray, or one
+/// per ray.
+#[derive(Clone, Copy, Debug)]
+pub enum RayBounds<'a> {
+    Whole,
+    PerRay { lo: &'a [f32], hi: &'a [f32] },
+}
+
+impl RayBounds<'_> {
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> (f32, f32) {
+        match *self {
+            RayBounds::Whole => (0.0, f32::INFINITY),
+            RayBounds::PerRay { lo, hi } => (lo[i], hi[i]),
+        }
+    }
+
+    /// Panics unless the bounds are for `n` rays.
+    pub fn check(&self, n: usize) {
+        if let RayBounds::PerRay { lo, hi } = self {
+            assert!(lo.len() == n && hi.len() == n, "one interval per ray");
+        }
+    }
+}
+
 /// Rays one thread traverses at once, interleaved ([`run`]).
 const INTERLEAVE: usize = 8;
 
 /// One ray's traversal, advanced one node or leaf at a time ([`Walk::step`]). Hits count when
 /// `t_lo <= t <= t_hi` (and `t > 0`, as the shared test requires). `Nearest` keeps the
-/// nearest such hit and its position in [`Bvh::tris`]; `Any` stops at the first; `All`
-/// counts every triangle hit.
+/// nearest such hit, its position in [`Bvh::tris`] and (with `UV`) its test's edge functions;
+/// `Any` stops at the first; `All` counts every triangle hit.
 ///
 /// The ray descends into its nearest hit child directly; only the other hit children go on
 /// the stack (farthest first), so a node with one hit child costs no stack traffic.
@@ -91,14 +116,17 @@ struct Walk {
     best: Hit,
     at: u32,
     count: u32,
+    /// `[v, w, det]` of the best hit's test: its barycentrics are `[v / det, w / det]`
+    /// ([`PreparedRay::barycentrics`]).
+    vwd: [f32; 3],
     /// The node or leaf visited next.
     code: u32,
     stack: Vec<(u32, f32)>,
 }
 
 impl Walk {
-    fn new(ray: &Ray, t_lo: f32, t_hi: f32, stack: Vec<(u32, f32)>) -> Walk {
-        let mut w = Walk {
+    fn new(ray: &Ray, (t_lo, t_hi): (f32, f32)) -> Walk {
+        Walk {
             pr: PreparedRay::new(ray),
             br: SlabRay::new(ray.origin.to_array(), ray.dir.to_array()),
             t_lo,
@@ -107,29 +135,35 @@ impl Walk {
             best: Hit::NONE,
             at: u32::MAX,
             count: 0,
+            vwd: [0.0; 3],
             code: 0,
-            stack,
-        };
-        w.stack.clear();
-        w
+            stack: Vec::with_capacity(256),
+        }
     }
 
-    /// What the walk found: the hit and, for `All`, the count, else the hit's position.
-    fn result(&self, want: Want) -> (Hit, u32) {
-        (
-            self.best,
-            if want == Want::All {
-                self.count
-            } else {
-                self.at
-            },
-        )
+    /// Starts the walk of another ray in place, keeping the stack's allocation.
+    fn restart(&mut self, ray: &Ray, (t_lo, t_hi): (f32, f32)) {
+        self.pr = PreparedRay::new(ray);
+        self.br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
+        self.t_lo = t_lo;
+        self.t_hi = t_hi;
+        self.limit = t_hi;
+        self.best = Hit::NONE;
+        self.at = u32::MAX;
+        self.count = 0;
+        self.code = 0;
+        self.stack.clear();
     }
 
     /// Visits the next node or leaf; false when the walk is over. The node or leaf to visit
     /// next is prefetched, so that other walks can run while it arrives.
     #[inline(always)]
-    fn step<const STATS: bool>(&mut self, bvh: &Bvh, want: Want, st: &mut SingleStats) -> bool {
+    fn step<const STATS: bool, const UV: bool>(
+        &mut self,
+        bvh: &Bvh,
+        want: Want,
+        st: &mut SingleStats,
+    ) -> bool {
         if let Some((first, n)) = leaf_of(self.code) {
             if STATS {
                 st.leaves += 1;
@@ -138,27 +172,25 @@ impl Walk {
             let tris = &bvh.tris[first..first + n];
             for (b, block) in tris.chunks(LEAF_LANES).enumerate() {
                 let last = block.len() - 1;
-                let (t4, zero) = self
+                let lanes = self
                     .pr
-                    .intersect_lanes::<LEAF_LANES>(std::array::from_fn(|l| &block[l.min(last)].p));
+                    .intersect4(std::array::from_fn(|l| &block[l.min(last)].p));
                 // Only the lanes that hit or need the f64 fallback.
-                let finite =
-                    (0..LEAF_LANES).fold(0u32, |m, l| m | ((t4[l] < f32::INFINITY) as u32) << l);
-                let mut todo = (finite | zero) & ((1 << block.len()) - 1);
+                let mut todo = (lanes.hit | lanes.on_edge) & ((1 << block.len()) - 1);
                 while todo != 0 {
                     let l = todo.trailing_zeros() as usize;
                     todo &= todo - 1;
                     let tri = &block[l];
-                    let t = if zero >> l & 1 != 0 {
+                    let (t, vwd) = if lanes.on_edge >> l & 1 != 0 {
                         let p = &tri.p;
                         let c =
                             |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                        match self.pr.intersect(c(0), c(1), c(2)) {
-                            Some(t) => t,
+                        match self.pr.solve(c(0), c(1), c(2)) {
+                            Some((t, [_, v, w], det)) => (t, [v, w, det]),
                             None => continue,
                         }
                     } else {
-                        t4[l]
+                        (lanes.t[l], [lanes.v[l], lanes.w[l], lanes.det[l]])
                     };
                     if t < self.t_lo || t > self.t_hi {
                         continue;
@@ -167,6 +199,9 @@ impl Walk {
                         Want::Nearest => {
                             if self.best.update(t, tri.index) {
                                 self.at = (first + b * LEAF_LANES + l) as u32;
+                                if UV {
+                                    self.vwd = vwd;
+                                }
                             }
                         }
                         Want::Any => {
@@ -248,41 +283,41 @@ fn prefetch_code(bvh: &Bvh, code: u32) {
 /// turn, so while one waits for the node it prefetched the others compute (a single walk is
 /// a chain of dependent loads, each a likely cache miss on a big mesh). Each ray's own walk
 /// is the same steps in the same order as alone, so its answer is the same bit for bit.
-/// `put(i, result)` receives ray `i`'s [`Walk::result`].
+/// `put(i, walk)` receives ray `i`'s finished walk.
 #[inline(always)]
-fn run<const STATS: bool>(
+fn run<const STATS: bool, const UV: bool>(
     bvh: &Bvh,
     rays: &[Ray],
-    interval: impl Fn(usize) -> (f32, f32),
+    bounds: RayBounds,
     want: Want,
-    mut put: impl FnMut(usize, (Hit, u32)),
+    mut put: impl FnMut(usize, &Walk),
 ) -> SingleStats {
     let mut st = SingleStats::default();
+    bounds.check(rays.len());
+    let mut walks: Vec<(usize, Walk)> = (0..INTERLEAVE.min(rays.len()))
+        .map(|i| (i, Walk::new(&rays[i], bounds.of(i))))
+        .collect();
     if bvh.nodes.is_empty() {
-        let none = (Hit::NONE, if want == Want::All { 0 } else { u32::MAX });
-        (0..rays.len()).for_each(|i| put(i, none));
+        walks.truncate(1);
+        for i in 0..rays.len() {
+            walks[0].1.restart(&rays[i], bounds.of(i));
+            put(i, &walks[0].1);
+        }
         return st;
     }
-    let start = |i: usize, stack| {
-        let (lo, hi) = interval(i);
-        Walk::new(&rays[i], lo, hi, stack)
-    };
-    let mut walks: Vec<(usize, Walk)> = (0..INTERLEAVE.min(rays.len()))
-        .map(|i| (i, start(i, Vec::with_capacity(256))))
-        .collect();
     let mut next = walks.len();
     while !walks.is_empty() {
         let mut w = 0;
         while w < walks.len() {
             let (i, walk) = &mut walks[w];
-            if walk.step::<STATS>(bvh, want, &mut st) {
+            if walk.step::<STATS, UV>(bvh, want, &mut st) {
                 w += 1;
                 continue;
             }
-            put(*i, walk.result(want));
+            put(*i, walk);
             if next < rays.len() {
-                let stack = std::mem::take(&mut walk.stack);
-                walks[w] = (next, start(next, stack));
+                walk.restart(&rays[next], bounds.of(next));
+                *i = next;
                 next += 1;
                 w += 1;
             } else {
@@ -294,64 +329,83 @@ fn run<const STATS: bool>(
 }
 
 crate::simd_dispatch! {
-    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit], at: &mut [u32]) -> () {
-        run::<false>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Nearest, |i, r| (out[i], at[i]) = r);
+    fn nearest_dispatch(bvh: &Bvh, rays: &[Ray], bounds: RayBounds, out: &mut [Hit], at: &mut [u32]) -> () {
+        run::<false, false>(bvh, rays, bounds, Want::Nearest, |i, w| (out[i], at[i]) = (w.best, w.at));
     }
 }
 
 crate::simd_dispatch! {
-    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [Hit]) -> SingleStats {
-        run::<true>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Nearest, |i, r| out[i] = r.0)
+    fn nearest_uv_dispatch(bvh: &Bvh, rays: &[Ray], bounds: RayBounds, out: &mut [Hit], at: &mut [u32], uv: &mut [[f32; 2]]) -> () {
+        run::<false, true>(bvh, rays, bounds, Want::Nearest, |i, w| {
+            (out[i], at[i]) = (w.best, w.at);
+            if w.best.is_hit() {
+                let [v, ww, det] = w.vwd;
+                uv[i] = [v / det, ww / det];
+            }
+        });
     }
 }
 
 crate::simd_dispatch! {
-    fn any_dispatch(bvh: &Bvh, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) -> () {
-        run::<false>(bvh, rays, |i| (t_lo[i], t_hi[i]), Want::Any, |i, r| out[i] = r.0.is_hit());
+    fn nearest_counted_dispatch(bvh: &Bvh, rays: &[Ray], bounds: RayBounds, out: &mut [Hit]) -> SingleStats {
+        run::<true, false>(bvh, rays, bounds, Want::Nearest, |i, w| out[i] = w.best)
+    }
+}
+
+crate::simd_dispatch! {
+    fn any_dispatch(bvh: &Bvh, rays: &[Ray], bounds: RayBounds, out: &mut [bool]) -> () {
+        run::<false, false>(bvh, rays, bounds, Want::Any, |i, w| out[i] = w.best.is_hit());
     }
 }
 
 crate::simd_dispatch! {
     fn all_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut [u32]) -> () {
-        run::<false>(bvh, rays, |_| (0.0, f32::INFINITY), Want::All, |i, r| out[i] = r.1);
+        run::<false, false>(bvh, rays, RayBounds::Whole, Want::All, |i, w| out[i] = w.count);
     }
 }
 
 impl Bvh {
-    /// The nearest hit of each ray with `t_lo[i] <= t <= t_hi[i]` (`t` the ray parameter, `dir`
-    /// not normalised; the shared test and tie rule: `naive`'s hit bit for bit), one ray at a
+    /// The nearest hit of each ray within its bounds (`t` the ray parameter, `dir` not
+    /// normalised; the shared test and tie rule: `naive`'s hit bit for bit), one ray at a
     /// time on the calling thread, and in `at` the hit's position in [`Bvh::tris`] (whose
-    /// corners the traversal has just read; `u32::MAX` for a miss). All slices have one entry
-    /// per ray.
-    pub fn nearest_single(
+    /// corners the traversal has just read; `u32::MAX` for a miss). `out` and `at` have one
+    /// entry per ray.
+    pub fn nearest_single(&self, rays: &[Ray], bounds: RayBounds, out: &mut [Hit], at: &mut [u32]) {
+        let n = rays.len();
+        assert!(out.len() == n && at.len() == n);
+        nearest_dispatch(self, rays, bounds, out, at)
+    }
+
+    /// [`Bvh::nearest_single`], and in `uv` each hit's barycentrics, those of
+    /// [`PreparedRay::barycentrics`] bit for bit (misses leave their entry as it was).
+    pub fn nearest_single_uv(
         &self,
         rays: &[Ray],
-        t_lo: &[f32],
-        t_hi: &[f32],
+        bounds: RayBounds,
         out: &mut [Hit],
         at: &mut [u32],
+        uv: &mut [[f32; 2]],
     ) {
         let n = rays.len();
-        assert!(t_lo.len() == n && t_hi.len() == n && out.len() == n && at.len() == n);
-        nearest_dispatch(self, rays, t_lo, t_hi, out, at)
+        assert!(out.len() == n && at.len() == n && uv.len() == n);
+        nearest_uv_dispatch(self, rays, bounds, out, at, uv)
     }
 
     /// [`Bvh::nearest_single`], counting the nodes, leaves and triangles it visits.
     pub fn nearest_single_counted(
         &self,
         rays: &[Ray],
-        t_lo: &[f32],
-        t_hi: &[f32],
+        bounds: RayBounds,
         out: &mut [Hit],
     ) -> SingleStats {
-        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        nearest_counted_dispatch(self, rays, t_lo, t_hi, out)
+        assert!(out.len() == rays.len());
+        nearest_counted_dispatch(self, rays, bounds, out)
     }
 
-    /// Whether each ray hits anything with `t_lo[i] <= t <= t_hi[i]` (stops at the first hit).
-    pub fn any_hit_single(&self, rays: &[Ray], t_lo: &[f32], t_hi: &[f32], out: &mut [bool]) {
-        assert!(t_lo.len() == rays.len() && t_hi.len() == rays.len() && out.len() == rays.len());
-        any_dispatch(self, rays, t_lo, t_hi, out)
+    /// Whether each ray hits anything within its bounds (stops at the first hit).
+    pub fn any_hit_single(&self, rays: &[Ray], bounds: RayBounds, out: &mut [bool]) {
+        assert!(out.len() == rays.len());
+        any_dispatch(self, rays, bounds, out)
     }
 
     /// How many triangles each ray hits at `t > 0` (every triangle once; a ray through a shared
@@ -385,10 +439,10 @@ mod tests {
             })
             .collect();
         let n = rays.len();
-        let (lo, hi) = (vec![0.0; n], vec![f32::INFINITY; n]);
         let mut near = vec![Hit::NONE; n];
         let mut at = vec![0; n];
-        bvh.nearest_single(&rays, &lo, &hi, &mut near, &mut at);
+        let mut uv = vec![[0.0; 2]; n];
+        bvh.nearest_single_uv(&rays, RayBounds::Whole, &mut near, &mut at, &mut uv);
         for (h, &a) in near.iter().zip(&at) {
             // The position is that of the hit triangle's leaf record.
             assert_eq!(h.is_hit(), a != u32::MAX);
@@ -397,8 +451,8 @@ mod tests {
             }
         }
         let mut any = vec![false; n];
-        let cut = vec![0.5f32; n];
-        bvh.any_hit_single(&rays, &lo, &cut, &mut any);
+        let (lo, cut) = (vec![0.0f32; n], vec![0.5f32; n]);
+        bvh.any_hit_single(&rays, RayBounds::PerRay { lo: &lo, hi: &cut }, &mut any);
         let mut count = vec![0; n];
         bvh.count_hits_single(&rays, &mut count);
         for (i, r) in rays.iter().enumerate() {
@@ -415,6 +469,15 @@ mod tests {
                 }
             }
             assert_eq!(near[i], want, "ray {i}");
+            if want.is_hit() {
+                // The barycentrics are the test's own, bit for bit.
+                let [a, b, c] = mesh.corners(want.triangle as usize);
+                assert_eq!(
+                    pr.barycentrics(a, b, c).map(|x| x.map(f32::to_bits)),
+                    Some(uv[i].map(f32::to_bits)),
+                    "ray {i}"
+                );
+            }
             assert_eq!(count[i], all, "ray {i}");
             assert_eq!(any[i], within, "ray {i}");
         }

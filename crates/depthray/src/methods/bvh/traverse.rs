@@ -388,9 +388,8 @@ impl Bvh {
                 }
                 let v = v as u32;
                 let rays: Vec<Ray> = (0..w as u32).map(|u| grid.ray(u, v)).collect();
-                let (lo, hi) = (vec![0.0f32; w], vec![f32::INFINITY; w]);
                 let (mut hits, mut at) = (vec![Hit::NONE; w], vec![0u32; w]);
-                self.nearest_single(&rays, &lo, &hi, &mut hits, &mut at);
+                self.nearest_single(&rays, super::RayBounds::Whole, &mut hits, &mut at);
                 for (u, hit) in hits.iter().enumerate() {
                     let u32_ = u as u32;
                     depth[u] = depth_value(opts.depth, hit, || grid.distance_per_z(u32_, v));
