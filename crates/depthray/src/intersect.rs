@@ -72,7 +72,7 @@ impl PreparedRay {
     #[inline]
     pub fn new(ray: &Ray) -> PreparedRay {
         // Selects rather than branches (the axes of incoherent rays are unpredictable): kz is
-        // the axis of the largest |component| (the first of equals), kx and ky follow it
+        // the axis of the largest |component| (the later of equals), kx and ky follow it
         // cyclically, swapped where that component is negative to keep the winding of the
         // sheared frame right-handed.
         let d = ray.dir.to_array();

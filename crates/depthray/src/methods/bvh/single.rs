@@ -142,6 +142,7 @@ impl Walk {
     }
 
     /// Starts the walk of another ray in place, keeping the stack's allocation.
+    #[inline(always)]
     fn restart(&mut self, ray: &Ray, (t_lo, t_hi): (f32, f32)) {
         self.pr = PreparedRay::new(ray);
         self.br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
@@ -232,8 +233,22 @@ impl Walk {
                     prefetch_code(bvh, self.code);
                     return true;
                 }
-                // Two or more: sort by entry distance, push all but the nearest farthest
-                // first, descend into the nearest.
+                let second = mask.trailing_zeros() as usize;
+                if mask & (mask - 1) == 0 {
+                    // Two: push the farther, descend into the nearer (the second on equal
+                    // entries, as in the sort below).
+                    let (near, far) = if tn[second] <= tn[lane] {
+                        (second, lane)
+                    } else {
+                        (lane, second)
+                    };
+                    self.stack.push((node.child[far], tn[far]));
+                    self.code = node.child[near];
+                    prefetch_code(bvh, self.code);
+                    return true;
+                }
+                // More: sort by entry distance, push all but the nearest farthest first,
+                // descend into the nearest.
                 let mut order = [(0.0f32, 0u32); WIDTH];
                 order[0] = (tn[lane], node.child[lane]);
                 let mut k = 1;
