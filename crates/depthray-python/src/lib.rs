@@ -38,7 +38,7 @@ fn err(e: Error) -> PyErr {
 }
 
 /// The rows of an (n, 3) array.
-fn rows3<T: Copy>(a: &numpy::ndarray::ArrayView2<'_, T>, what: &str) -> PyResult<Vec<[T; 3]>> {
+fn rows3<T: Copy + Default + Send + Sync>(a: &numpy::ndarray::ArrayView2<'_, T>, what: &str) -> PyResult<Vec<[T; 3]>> {
     if a.ncols() != 3 {
         return Err(PyValueError::new_err(format!(
             "{what} must be an (n, 3) array, got shape {:?}",
@@ -46,8 +46,9 @@ fn rows3<T: Copy>(a: &numpy::ndarray::ArrayView2<'_, T>, what: &str) -> PyResult
         )));
     }
     if let Some(flat) = a.as_slice() {
-        // C-contiguous (the usual case): one pass over the buffer.
-        return Ok(flat.chunks_exact(3).map(|r| [r[0], r[1], r[2]]).collect());
+        // C-contiguous (the usual case): one pass over the buffer, by all threads (with the
+        // GIL held, so that no Python thread writes the array meanwhile).
+        return Ok(depthray::query::rows3(flat));
     }
     Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }

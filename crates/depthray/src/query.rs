@@ -136,9 +136,11 @@ impl RayQuery {
     ) -> Result<RayHits> {
         check_interval(t_min, t_max)?;
         let n = origins.len();
+        // Zeroed allocations (fresh pages, first touched by the tasks in parallel); the tasks
+        // write the misses' `t` and triangle.
         let mut out = RayHits {
-            t: vec![f32::INFINITY; n],
-            triangle: vec![-1; n],
+            t: vec![0.0; n],
+            triangle: vec![0; n],
             uv: vec![[0.0; 2]; n],
             normal: vec![[0.0; 3]; n],
         };
@@ -179,6 +181,7 @@ impl RayQuery {
                         }
                     }
                     if !h.is_hit() {
+                        (t[i], id[i]) = (f32::INFINITY, -1);
                         continue;
                     }
                     t[i] = (h.t as f64 * local.scale[i]) as f32;
@@ -266,10 +269,10 @@ impl RayQuery {
                 directions.len()
             )));
         }
-        check_finite("origins", origins)?;
-        check_finite("directions", directions)?;
         let frame = *self.frame();
         let n = origins.len();
+        // The first bad ray (lowest index; at one index a bad origin, then a bad direction,
+        // then a zero one), found by the tasks as they map their rays.
         let bad = outs
             .enumerate()
             .map_init(
@@ -278,12 +281,19 @@ impl RayQuery {
                     local.rays.clear();
                     local.scale.clear();
                     for i in k * TASK..(k * TASK + TASK).min(n) {
-                        match local_ray(&frame, origins[i], directions[i]) {
+                        let (o, d) = (origins[i], directions[i]);
+                        if !o.iter().all(|c| c.is_finite()) {
+                            return Some((i, BadRay::Origin));
+                        }
+                        if !d.iter().all(|c| c.is_finite()) {
+                            return Some((i, BadRay::Direction));
+                        }
+                        match local_ray(&frame, o, d) {
                             Some((r, scale)) => {
                                 local.rays.push(r);
                                 local.scale.push(scale);
                             }
-                            None => return Some(i),
+                            None => return Some((i, BadRay::Zero)),
                         }
                     }
                     f(local, out);
@@ -293,8 +303,10 @@ impl RayQuery {
             .flatten()
             .min();
         match bad {
-            Some(i) => Err(zero_direction(i, directions[i])),
             None => Ok(()),
+            Some((i, BadRay::Origin)) => Err(not_finite("origins", i, origins[i])),
+            Some((i, BadRay::Direction)) => Err(not_finite("directions", i, directions[i])),
+            Some((i, BadRay::Zero)) => Err(zero_direction(i, directions[i])),
         }
     }
 
@@ -355,6 +367,33 @@ fn unit_normal(w: [DVec3; 3], traced: [Vec3; 3]) -> [f32; 3] {
         n = (b - a).cross(c - a);
     }
     n.normalized().as_f32().to_array()
+}
+
+/// The rows of a flat buffer of `3 n` values (an (n, 3) array in C order), copied by the
+/// threads of the current pool: the conversion of ray and point arrays, which would otherwise
+/// be the serial part of a query on many threads.
+pub fn rows3<T: Copy + Default + Send + Sync>(flat: &[T]) -> Vec<[T; 3]> {
+    let mut out = vec![[T::default(); 3]; flat.len() / 3];
+    out.par_chunks_mut(TASK)
+        .zip(flat.par_chunks(3 * TASK))
+        .for_each(|(rows, src)| {
+            for (r, s) in rows.iter_mut().zip(src.chunks_exact(3)) {
+                *r = [s[0], s[1], s[2]];
+            }
+        });
+    out
+}
+
+/// What is wrong with a ray (in the order a ray is checked).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum BadRay {
+    Origin,
+    Direction,
+    Zero,
+}
+
+fn not_finite(what: &str, i: usize, row: [f64; 3]) -> Error {
+    Error::arg(format!("{what}: row {i} is not finite: {row:?}"))
 }
 
 fn zero_direction(i: usize, d: [f64; 3]) -> Error {
@@ -478,10 +517,7 @@ fn check_interval(t_min: f64, t_max: f64) -> Result<()> {
 
 fn check_finite(what: &str, v: &[[f64; 3]]) -> Result<()> {
     match v.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        Some(i) => Err(Error::arg(format!(
-            "{what}: row {i} is not finite: {:?}",
-            v[i]
-        ))),
+        Some(i) => Err(not_finite(what, i, v[i])),
         None => Ok(()),
     }
 }
