@@ -38,7 +38,10 @@ fn err(e: Error) -> PyErr {
 }
 
 /// The rows of an (n, 3) array.
-fn rows3<T: Copy + Default + Send + Sync>(a: &numpy::ndarray::ArrayView2<'_, T>, what: &str) -> PyResult<Vec<[T; 3]>> {
+fn rows3<T: Copy + Default + Send + Sync>(
+    a: &numpy::ndarray::ArrayView2<'_, T>,
+    what: &str,
+) -> PyResult<Vec<[T; 3]>> {
     if a.ncols() != 3 {
         return Err(PyValueError::new_err(format!(
             "{what} must be an (n, 3) array, got shape {:?}",

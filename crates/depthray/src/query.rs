@@ -136,13 +136,12 @@ impl RayQuery {
     ) -> Result<RayHits> {
         check_interval(t_min, t_max)?;
         let n = origins.len();
-        // Zeroed allocations (fresh pages, first touched by the tasks in parallel); the tasks
-        // write the misses' `t` and triangle.
+        // Written only by the tasks, every entry once: no serial pass over the outputs.
         let mut out = RayHits {
-            t: vec![0.0; n],
-            triangle: vec![0; n],
-            uv: vec![[0.0; 2]; n],
-            normal: vec![[0.0; 3]; n],
+            t: Vec::with_capacity(n),
+            triangle: Vec::with_capacity(n),
+            uv: Vec::with_capacity(n),
+            normal: Vec::with_capacity(n),
         };
         // Made before the parallel tasks, never inside one (whose thread could meet the
         // initialisation again while it waits for its own parallel work).
@@ -150,12 +149,11 @@ impl RayQuery {
             Target::Mesh { mesh, bvh } => self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
             Target::Shared(_) => &[],
         };
-        let chunks = out
-            .t
+        let chunks = out.t.spare_capacity_mut()[..n]
             .par_chunks_mut(TASK)
-            .zip(out.triangle.par_chunks_mut(TASK))
-            .zip(out.uv.par_chunks_mut(TASK))
-            .zip(out.normal.par_chunks_mut(TASK));
+            .zip(out.triangle.spare_capacity_mut()[..n].par_chunks_mut(TASK))
+            .zip(out.uv.spare_capacity_mut()[..n].par_chunks_mut(TASK))
+            .zip(out.normal.spare_capacity_mut()[..n].par_chunks_mut(TASK));
         self.in_chunks(
             origins,
             directions,
@@ -166,42 +164,50 @@ impl RayQuery {
                 let rays = &local.rays;
                 let mut hits = vec![Hit::NONE; rays.len()];
                 let mut at = vec![0; rays.len()];
+                let mut bary = vec![[0.0f32; 2]; rays.len()];
                 match &self.target {
                     Target::Mesh { bvh, .. } => {
-                        bvh.nearest_single_uv(rays, bounds, &mut hits, &mut at, uv)
+                        bvh.nearest_single_uv(rays, bounds, &mut hits, &mut at, &mut bary)
                     }
                     Target::Shared(scene) => scene.nearest_single(rays, bounds, &mut hits),
                 }
                 for (i, h) in hits.iter().enumerate() {
-                    if let Target::Mesh { bvh, .. } = &self.target {
-                        // The leaf records and normals of hits a few rays ahead.
+                    if matches!(self.target, Target::Mesh { .. }) {
+                        // The normals of hits a few rays ahead.
                         if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
-                            prefetch(bvh.tris.as_ptr().wrapping_add(a as usize));
                             prefetch(normals.as_ptr().wrapping_add(a as usize));
                         }
                     }
-                    if !h.is_hit() {
-                        (t[i], id[i]) = (f32::INFINITY, -1);
-                        continue;
-                    }
-                    t[i] = (h.t as f64 * local.scale[i]) as f32;
-                    id[i] = h.triangle as i32;
-                    normal[i] = match &self.target {
+                    let world_t = (h.t as f64 * local.scale[i]) as f32;
+                    let (ti, idi, uvi, ni) = match &self.target {
+                        _ if !h.is_hit() => (f32::INFINITY, -1, [0.0; 2], [0.0; 3]),
                         // The barycentrics came with the hit.
-                        Target::Mesh { .. } => normals[at[i] as usize],
+                        Target::Mesh { .. } => {
+                            (world_t, h.triangle as i32, bary[i], normals[at[i] as usize])
+                        }
                         Target::Shared(scene) => {
                             let (c, world) = scene.triangle(h.triangle);
-                            if let Some(b) =
-                                PreparedRay::new(&rays[i]).barycentrics(c[0], c[1], c[2])
-                            {
-                                uv[i] = b;
-                            }
-                            unit_normal(world, c)
+                            let b = PreparedRay::new(&rays[i])
+                                .barycentrics(c[0], c[1], c[2])
+                                .unwrap_or_default();
+                            (world_t, h.triangle as i32, b, unit_normal(world, c))
                         }
                     };
+                    t[i].write(ti);
+                    id[i].write(idi);
+                    uv[i].write(uvi);
+                    normal[i].write(ni);
                 }
             },
         )?;
+        // SAFETY: every task ran without error (`in_chunks` returned `Ok`), and each wrote all
+        // the entries of its chunks, which together are the first `n` of each capacity.
+        unsafe {
+            out.t.set_len(n);
+            out.triangle.set_len(n);
+            out.uv.set_len(n);
+            out.normal.set_len(n);
+        }
         Ok(out)
     }
 
