@@ -6,8 +6,8 @@ same rays in the same run, and a camera's rays through `cast_rays` against the p
 
 Incoherent rays: origins uniform on a sphere of twice the mesh's bounding radius, targets
 uniform in its bounding box, directions target - origin (not normalised). Coherent rays: the
-`front` camera's pixels (`Camera.rays()`), through `cast_rays`, through Open3D, and rendered by
-`Scene("bvh").render`.
+`front` camera's pixels (`Camera.rays()`, an (H, W, 3) grid), through `cast_rays`, through
+Open3D, and rendered by `Scene("bvh").render`.
 
 Each mesh and thread count runs in a fresh process (`RAYON_NUM_THREADS` for depthray, Open3D's
 `nthreads`), so that both libraries get the same number of threads. Within it the runners
@@ -78,7 +78,7 @@ def worker(a):
     o, d = incoherent_rays(mesh, a.rays)
     scene.cast_rays(o[:1], d[:1])  # builds the query BVH outside the timings
     cam = depthray.view_cameras(mesh, "front", size=a.size)[0][1]
-    co, cd = (x.reshape(-1, 3) for x in cam.rays())
+    co, cd = cam.rays()  # (H, W, 3): cast_rays traces the grid in 4x4 packets where that pays
     res = {"mesh": Path(a.mesh).name, "triangles": mesh.num_triangles, "threads": threads,
            "rays": a.rays, "size": a.size}
     inc = {"depthray": lambda: scene.cast_rays(o, d)}
@@ -93,7 +93,7 @@ def worker(a):
         o3s.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
                           o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
         rays = o3d.core.Tensor(np.concatenate([o, d], 1).astype(np.float32))
-        crays = o3d.core.Tensor(np.concatenate([co, cd], 1).astype(np.float32))
+        crays = o3d.core.Tensor(np.concatenate([co, cd], -1).reshape(-1, 6).astype(np.float32))
         inc["open3d"] = lambda: o3s.cast_rays(rays, nthreads=threads)
         coh["open3d"] = lambda: o3s.cast_rays(crays, nthreads=threads)
         res["open3d"] = o3d.__version__

@@ -35,6 +35,23 @@ def test_camera_rays_give_the_rendered_image(method, projection):
         np.testing.assert_array_equal(hits.triangle_id, ids.reshape(-1))
 
 
+@pytest.mark.parametrize("projection", ["perspective", "orthographic"])
+def test_a_grid_of_rays_equals_the_same_rays_as_rows(projection):
+    # An (H, W, 3) grid is traced in 4x4 packets where the mesh is coarse against it: every
+    # answer equals the (N, 3) call's, which traces ray by ray. 37 x 29 leaves partial tiles.
+    mesh = depthray.load_mesh(depthray.example_mesh_path())
+    scene = depthray.Scene(mesh, "bvh")
+    for _, cam in depthray.view_cameras(mesh, "fibonacci:2", size=(37, 29), projection=projection):
+        o, d = cam.rays()
+        grid = scene.cast_rays(o, d)
+        rows = scene.cast_rays(o.reshape(-1, 3), d.reshape(-1, 3))
+        assert (grid.triangle_id >= 0).sum() > 100
+        for name in ("t", "uv", "normal"):
+            np.testing.assert_array_equal(getattr(grid, name).view(np.uint32),
+                                          getattr(rows, name).view(np.uint32))
+        np.testing.assert_array_equal(grid.triangle_id, rows.triangle_id)
+
+
 def test_known_answers_on_a_box():
     scene = depthray.Scene(box(), "raster")
     o = np.array([[0.1, 0.2, -5.0], [3.0, 3.0, -5.0], [0.0, 0.1, 0.2]])

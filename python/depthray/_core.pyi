@@ -218,7 +218,10 @@ class Scene:
     def cast_rays(
         self, origins: npt.ArrayLike, directions: npt.ArrayLike, t_min: float = 0.0,
         t_max: float = ...,
-    ) -> RayHits: ...
+    ) -> RayHits:
+        """The nearest hit of each ray; (N, 3) or (..., 3) arrays. An (H, W, 3) grid (as
+        ``Camera.rays()`` gives) is traced in 4x4 packets of neighbours where that is faster:
+        the same answers."""
     def occluded(
         self, origins: npt.ArrayLike, directions: npt.ArrayLike, t_max: float = ...,
         t_min: float = 0.0,

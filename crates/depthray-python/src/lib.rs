@@ -692,6 +692,21 @@ fn ray_arrays(origins: &Bound<'_, PyAny>, directions: &Bound<'_, PyAny>) -> PyRe
     Ok((o, d))
 }
 
+/// `W` when origins and directions are both (H, W, 3) arrays (a grid of rays), else `None`.
+fn grid_width(
+    origins: &Bound<'_, PyAny>,
+    directions: &Bound<'_, PyAny>,
+) -> PyResult<Option<usize>> {
+    let shape = |a: &Bound<'_, PyAny>| -> PyResult<Vec<usize>> {
+        a.py()
+            .import("numpy")?
+            .call_method1("shape", (a,))?
+            .extract()
+    };
+    let (so, sd) = (shape(origins)?, shape(directions)?);
+    Ok((so.len() == 3 && so == sd).then(|| so[1]))
+}
+
 /// An (..., 3) array as float64 rows.
 fn rows_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
     let np = obj.py().import("numpy")?;
@@ -987,11 +1002,14 @@ impl Scene {
         t_max: f64,
     ) -> PyResult<RayHits> {
         let (o, d) = ray_arrays(origins, directions)?;
+        // An (H, W, 3) grid (as `Camera.rays()` gives) is passed as rows of W rays.
+        let width = grid_width(origins, directions)?;
         let h = py
             .detach(|| {
-                self.0
-                    .ray_query()
-                    .and_then(|q| q.cast(&o, &d, t_min, t_max))
+                self.0.ray_query().and_then(|q| match width {
+                    Some(w) => q.cast_rows(&o, &d, w, t_min, t_max),
+                    None => q.cast(&o, &d, t_min, t_max),
+                })
             })
             .map_err(err)?;
         ray_hits(py, h)

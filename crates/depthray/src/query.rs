@@ -28,7 +28,7 @@ use crate::frame::{pow2, Frame};
 use crate::geom::{DVec3, Vec3};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
-use crate::methods::bvh::{Bvh, LeafTri, RayBounds};
+use crate::methods::bvh::{Bvh, LeafTri, RayBounds, PACKET_H, TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS};
 use crate::methods::instanced_bvh::SharedBvh;
 use crate::simd::prefetch;
 use std::sync::{Arc, OnceLock};
@@ -48,6 +48,9 @@ pub struct RayQuery {
     /// one read per hit instead of the mesh's triangle and three of its vertices, cache misses
     /// on a big mesh.
     leaf_normals: OnceLock<Vec<[f32; 3]>>,
+    /// For a mesh, each triangle's position among the leaf records, made on the first cast of
+    /// rows in packets (whose hits name triangles, not leaf records).
+    leaf_positions: OnceLock<Vec<u32>>,
 }
 
 enum Target {
@@ -107,6 +110,7 @@ impl RayQuery {
         RayQuery {
             target: Target::Mesh { mesh, bvh },
             leaf_normals: OnceLock::new(),
+            leaf_positions: OnceLock::new(),
         }
     }
 
@@ -115,6 +119,7 @@ impl RayQuery {
         RayQuery {
             target: Target::Shared(scene),
             leaf_normals: OnceLock::new(),
+            leaf_positions: OnceLock::new(),
         }
     }
 
@@ -134,8 +139,57 @@ impl RayQuery {
         t_min: f64,
         t_max: f64,
     ) -> Result<RayHits> {
+        self.cast_with(origins, directions, t_min, t_max, None)
+    }
+
+    /// [`RayQuery::cast`] on rays that are rows of `width` rays (as a camera's pixels, row
+    /// after row: `Camera::rays`): the same answers, bit for bit. Neighbouring rays of a grid
+    /// are usually coherent, so where the mesh has fewer than
+    /// [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`] triangles a ray (as the renderer decides) and
+    /// the interval is the default one, 4x4 neighbours are traced as one packet, as a view is
+    /// rendered.
+    pub fn cast_rows(
+        &self,
+        origins: &[[f64; 3]],
+        directions: &[[f64; 3]],
+        width: usize,
+        t_min: f64,
+        t_max: f64,
+    ) -> Result<RayHits> {
+        let n = origins.len();
+        let tiles = match &self.target {
+            Target::Mesh { bvh, .. } => {
+                width > 0
+                    && n % width == 0
+                    && n * TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS >= bvh.tris.len()
+                    && t_min == 0.0
+                    && t_max == f64::INFINITY
+            }
+            Target::Shared(_) => false,
+        };
+        self.cast_with(origins, directions, t_min, t_max, tiles.then_some(width))
+    }
+
+    /// [`RayQuery::cast`]; with `Some(width)`, the rays are rows of `width`, traced in 4x4
+    /// packets (for a mesh and the default interval only).
+    fn cast_with(
+        &self,
+        origins: &[[f64; 3]],
+        directions: &[[f64; 3]],
+        t_min: f64,
+        t_max: f64,
+        rows: Option<usize>,
+    ) -> Result<RayHits> {
         check_interval(t_min, t_max)?;
         let n = origins.len();
+        // Each task takes `TASK` rays, or whole bands of packet rows of a grid.
+        let task = match rows {
+            Some(w) => {
+                let band = w * PACKET_H as usize;
+                band * TASK.div_ceil(band)
+            }
+            None => TASK,
+        };
         // Written only by the tasks, every entry once: no serial pass over the outputs.
         let mut out = RayHits {
             t: Vec::with_capacity(n),
@@ -145,18 +199,25 @@ impl RayQuery {
         };
         // Made before the parallel tasks, never inside one (whose thread could meet the
         // initialisation again while it waits for its own parallel work).
-        let normals: &[[f32; 3]] = match &self.target {
-            Target::Mesh { mesh, bvh } => self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
-            Target::Shared(_) => &[],
+        let (normals, positions): (&[[f32; 3]], &[u32]) = match &self.target {
+            Target::Mesh { mesh, bvh } => (
+                self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
+                match rows {
+                    Some(_) => self.leaf_positions.get_or_init(|| leaf_positions(bvh)),
+                    None => &[],
+                },
+            ),
+            Target::Shared(_) => (&[], &[]),
         };
         let chunks = out.t.spare_capacity_mut()[..n]
-            .par_chunks_mut(TASK)
-            .zip(out.triangle.spare_capacity_mut()[..n].par_chunks_mut(TASK))
-            .zip(out.uv.spare_capacity_mut()[..n].par_chunks_mut(TASK))
-            .zip(out.normal.spare_capacity_mut()[..n].par_chunks_mut(TASK));
+            .par_chunks_mut(task)
+            .zip(out.triangle.spare_capacity_mut()[..n].par_chunks_mut(task))
+            .zip(out.uv.spare_capacity_mut()[..n].par_chunks_mut(task))
+            .zip(out.normal.spare_capacity_mut()[..n].par_chunks_mut(task));
         self.in_chunks(
             origins,
             directions,
+            task,
             chunks,
             |local, (((t, id), uv), normal)| {
                 let bounds = local_bounds(local, t_min, t_max);
@@ -165,25 +226,47 @@ impl RayQuery {
                 let mut hits = vec![Hit::NONE; rays.len()];
                 let mut at = vec![0; rays.len()];
                 let mut bary = vec![[0.0f32; 2]; rays.len()];
-                match &self.target {
-                    Target::Mesh { bvh, .. } => {
+                // A mesh's hits have their leaf record (`at`) and normal; single rays also
+                // their barycentrics.
+                match (&self.target, rows) {
+                    (Target::Mesh { bvh, .. }, Some(w)) => {
+                        bvh.nearest_tiles(rays, w, &mut hits);
+                        for (a, h) in at.iter_mut().zip(&hits) {
+                            if h.is_hit() {
+                                *a = positions[h.triangle as usize];
+                            }
+                        }
+                    }
+                    (Target::Mesh { bvh, .. }, None) => {
                         bvh.nearest_single_uv(rays, bounds, &mut hits, &mut at, &mut bary)
                     }
-                    Target::Shared(scene) => scene.nearest_single(rays, bounds, &mut hits),
+                    (Target::Shared(scene), _) => scene.nearest_single(rays, bounds, &mut hits),
                 }
                 for (i, h) in hits.iter().enumerate() {
-                    if matches!(self.target, Target::Mesh { .. }) {
-                        // The normals of hits a few rays ahead.
+                    if let Target::Mesh { bvh, .. } = &self.target {
+                        // The normals (and, for packets, leaf records) of hits a few rays ahead.
                         if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
                             prefetch(normals.as_ptr().wrapping_add(a as usize));
+                            if rows.is_some() {
+                                prefetch(bvh.tris.as_ptr().wrapping_add(a as usize));
+                            }
                         }
                     }
                     let world_t = (h.t as f64 * local.scale[i]) as f32;
                     let (ti, idi, uvi, ni) = match &self.target {
                         _ if !h.is_hit() => (f32::INFINITY, -1, [0.0; 2], [0.0; 3]),
-                        // The barycentrics came with the hit.
-                        Target::Mesh { .. } => {
-                            (world_t, h.triangle as i32, bary[i], normals[at[i] as usize])
+                        Target::Mesh { bvh, .. } => {
+                            let a = at[i] as usize;
+                            let b = match rows {
+                                None => bary[i],
+                                Some(_) => {
+                                    let c = leaf_corners(&bvh.tris[a]);
+                                    PreparedRay::new(&rays[i])
+                                        .barycentrics(c[0], c[1], c[2])
+                                        .unwrap_or_default()
+                                }
+                            };
+                            (world_t, h.triangle as i32, b, normals[a])
                         }
                         Target::Shared(scene) => {
                             let (c, world) = scene.triangle(h.triangle);
@@ -224,6 +307,7 @@ impl RayQuery {
         self.in_chunks(
             origins,
             directions,
+            TASK,
             out.par_chunks_mut(TASK),
             |local, out| {
                 let bounds = local_bounds(local, t_min, t_max);
@@ -247,6 +331,7 @@ impl RayQuery {
         self.in_chunks(
             origins,
             directions,
+            TASK,
             out.par_chunks_mut(TASK),
             |local, out| match &self.target {
                 Target::Mesh { bvh, .. } => bvh.count_hits_single(&local.rays, out),
@@ -256,15 +341,16 @@ impl RayQuery {
         Ok(out)
     }
 
-    /// Checks the rays, then runs `f` in parallel on each [`TASK`] rays mapped into the local
+    /// Checks the rays, then runs `f` in parallel on each `task` rays mapped into the local
     /// frame, with the matching item of `outs` (chunk `k` of `outs` belongs to rays
-    /// `k * TASK..`). The rays are mapped in each task, never all at once: one pass over the
+    /// `k * task..`). The rays are mapped in each task, never all at once: one pass over the
     /// input, no array of every local ray. A zero direction is an error naming the first such
     /// ray.
     fn in_chunks<O: Send>(
         &self,
         origins: &[[f64; 3]],
         directions: &[[f64; 3]],
+        task: usize,
         outs: impl IndexedParallelIterator<Item = O>,
         f: impl Fn(&LocalRays, O) + Sync + Send,
     ) -> Result<()> {
@@ -282,11 +368,11 @@ impl RayQuery {
         let bad = outs
             .enumerate()
             .map_init(
-                || LocalRays::with_capacity(TASK),
+                || LocalRays::with_capacity(task),
                 |local, (k, out)| {
                     local.rays.clear();
                     local.scale.clear();
-                    for i in k * TASK..(k * TASK + TASK).min(n) {
+                    for i in k * task..(k * task + task).min(n) {
                         let (o, d) = (origins[i], directions[i]);
                         if !o.iter().all(|c| c.is_finite()) {
                             return Some((i, BadRay::Origin));
@@ -350,6 +436,15 @@ fn leaf_world_corners(mesh: &Mesh, t: &LeafTri) -> ([Vec3; 3], [DVec3; 3]) {
         mesh.world_corners(t.index as usize)
     };
     (c, world)
+}
+
+/// Each triangle's position among the leaf records of `bvh` (see `RayQuery::leaf_positions`).
+fn leaf_positions(bvh: &Bvh) -> Vec<u32> {
+    let mut at = vec![0u32; bvh.tris.len()];
+    for (k, t) in bvh.tris.iter().enumerate() {
+        at[t.index as usize] = k as u32;
+    }
+    at
 }
 
 /// The unit normal of each leaf record of `bvh` (see `RayQuery::leaf_normals`).
@@ -592,6 +687,52 @@ mod tests {
 
     /// Many rays at once (walked several at a time per thread) give each ray the answer it
     /// gets alone.
+    /// A camera's rays as rows (4x4 packets, partial tiles at the right and bottom edges)
+    /// give `cast`'s answers bit for bit, perspective and orthographic, on a mesh far from the
+    /// origin (so the local frame matters); a finite interval keeps to single rays.
+    #[test]
+    fn rows_in_packets_equal_single_rays() {
+        use crate::camera::{Camera, Projection};
+        let unit = crate::test_util::perturbed_icosphere(3, 1.0, 0.2);
+        let w = unit.world_positions();
+        let far = (0..w.len())
+            .map(|i| (w.get(i) + DVec3::new(1e5, -3.0, 2.0)).to_array())
+            .collect();
+        let mesh = Arc::new(Mesh::from_f64(far, unit.triangles().to_vec()).unwrap());
+        let q = RayQuery::new(mesh.clone());
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let cam = Camera::fit(
+                mesh.world_bounding_sphere().unwrap(),
+                DVec3::new(0.3, -0.2, 1.0),
+                DVec3::new(0.0, 1.0, 0.0),
+                37,
+                29,
+                projection,
+                40.0,
+            )
+            .unwrap();
+            let (o, d) = cam.rays();
+            let single = q.cast(&o, &d, 0.0, f64::INFINITY).unwrap();
+            let rows = q.cast_rows(&o, &d, 37, 0.0, f64::INFINITY).unwrap();
+            let bits = |h: &RayHits| {
+                (
+                    h.t.iter().map(|t| t.to_bits()).collect::<Vec<_>>(),
+                    h.triangle.clone(),
+                    h.uv.iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>(),
+                    h.normal
+                        .iter()
+                        .map(|x| x.map(f32::to_bits))
+                        .collect::<Vec<_>>(),
+                )
+            };
+            assert_eq!(bits(&rows), bits(&single), "{projection:?}");
+            let hits = single.triangle.iter().filter(|&&i| i >= 0).count();
+            assert!(hits > 200, "{hits} hits");
+            let near = q.cast_rows(&o, &d, 37, 0.0, 1e3).unwrap();
+            assert_eq!(bits(&near), bits(&q.cast(&o, &d, 0.0, 1e3).unwrap()));
+        }
+    }
+
     #[test]
     fn rays_together_keep_their_own_answers() {
         let mesh = Arc::new(crate::test_util::perturbed_icosphere(3, 1.0, 0.2));

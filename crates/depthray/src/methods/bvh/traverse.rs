@@ -462,7 +462,53 @@ crate::simd_dispatch! {
     }
 }
 
+crate::simd_dispatch! {
+    fn tiles_dispatch(bvh: &Bvh, rays: &[Ray], width: usize, out: &mut [Hit]) -> () {
+        const W: usize = PACKET_W as usize;
+        const H: usize = PACKET_H as usize;
+        let mut stack = Vec::with_capacity(256);
+        let mut c = Counters::default();
+        let mut pk = Packet::empty();
+        let rows = rays.len() / width;
+        for v0 in (0..rows).step_by(H) {
+            for u0 in (0..width).step_by(W) {
+                let mut active = 0u32;
+                for l in 0..LANES {
+                    let (u, v) = (u0 + l % W, v0 + l / W);
+                    if u < width && v < rows {
+                        pk.set_ray(l, &rays[v * width + u]);
+                        active |= 1 << l;
+                    }
+                }
+                pk.load(active, false);
+                let best = trace_packet::<false>(bvh, &mut pk, &mut stack, &mut c);
+                for l in 0..LANES {
+                    if active & (1 << l) != 0 {
+                        out[(v0 + l / W) * width + u0 + l % W] = Hit {
+                            t: best.t[l],
+                            triangle: best.id[l],
+                        };
+                    }
+                }
+            }
+        }
+    }
+}
+
 impl Bvh {
+    /// The nearest hit of each ray of a grid (`rays`: rows of `width` rays, as a camera's
+    /// pixels), traced in packets of 4x4 neighbours as a view is: the same hits as
+    /// [`Bvh::nearest_single`] (the shared test and tie rule), faster where neighbours are
+    /// coherent (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]).
+    pub fn nearest_tiles(&self, rays: &[Ray], width: usize, out: &mut [Hit]) {
+        assert!(width > 0 && rays.len() % width == 0 && out.len() == rays.len());
+        if self.nodes.is_empty() {
+            out.fill(Hit::NONE);
+        } else {
+            tiles_dispatch(self, rays, width, out)
+        }
+    }
+
     /// The nearest hit of each ray (any origins and directions, `dir` not normalised; the shared
     /// test and tie rule), traced in packets of [`LANES`] consecutive rays: coherent rays are
     /// fastest, incoherent ones are still exact.
