@@ -519,26 +519,28 @@ fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<(Ray, f64)> {
     }
     // Power-of-two scale bringing the direction's length into [1, 2): exact, and the identity
     // for a camera's rays. The length scales exactly with the direction (away from under- and
-    // overflow), so minus the exponent of the length is that power; the loops only correct
-    // the guess where it is not (huge or tiny directions).
+    // overflow), so minus the exponent of the length is that power, and the scaled length
+    // need not be computed again; only huge or tiny directions correct the guess in loops.
+    // (Any power would be exact: the range only keeps the f32 direction well inside f32.)
     let e = ((len.to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let mut j = if (-900..900).contains(&e) {
-        -e
+    let (dl, j) = if (-900..900).contains(&e) {
+        (d * pow2(-e), -e)
     } else {
-        -(len.log2().floor() as i32)
+        let mut j = -(len.log2().floor() as i32);
+        let mut dl = d * pow2(j);
+        let mut l = dl.length();
+        while l >= 2.0 {
+            dl = dl * 0.5;
+            j -= 1;
+            l = dl.length();
+        }
+        while l < 1.0 {
+            dl = dl * 2.0;
+            j += 1;
+            l = dl.length();
+        }
+        (dl, j)
     };
-    let mut dl = d * pow2(j);
-    let mut l = dl.length();
-    while l >= 2.0 {
-        dl = dl * 0.5;
-        j -= 1;
-        l = dl.length();
-    }
-    while l < 1.0 {
-        dl = dl * 2.0;
-        j += 1;
-        l = dl.length();
-    }
     let dir = dl.as_f32();
     if dir.x == 0.0 && dir.y == 0.0 && dir.z == 0.0 {
         return None;
