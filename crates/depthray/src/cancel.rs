@@ -9,8 +9,8 @@
 //! before its parallel loop, and hands it to the workers. The render interface thus stays the
 //! same for every method, and a render without a token pays one thread-local read.
 //!
-//! [`run_polling`] runs cancellable work on a thread of its own while the calling thread polls
-//! (the Python bindings poll for Ctrl-C there, without holding the GIL while they wait).
+//! [`run_polling`] runs cancellable work on the rayon pool while the calling thread polls (the
+//! Python bindings poll for Ctrl-C there, without holding the GIL while they wait).
 
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -85,40 +85,42 @@ impl Watch {
 /// the time to the work's next check.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Runs `work` on a thread of its own with a fresh token, while this thread calls `poll` every
-/// `interval` until the work is done. When `poll` fails, the token is cancelled, the work is
-/// waited for (it stops at its next check) and `poll`'s error is returned.
+/// Runs `work` on a worker of rayon's global pool with a fresh token, while this thread calls
+/// `poll` every `interval` until the work is done. When `poll` fails, the token is cancelled,
+/// the work is waited for (it stops at its next check) and `poll`'s error is returned.
+///
+/// The work starts on a pool worker, not on a thread of its own: a thread started per call,
+/// whose parallel loops then handed their work to the pool and waited to be woken, cost about
+/// a tenth of a millisecond a call, a fifth of a small view.
 pub fn run_polling<R: Send, E>(
     interval: Duration,
     mut poll: impl FnMut() -> std::result::Result<(), E>,
     work: impl FnOnce(&Cancel) -> R + Send,
 ) -> std::result::Result<R, E> {
     let token = Cancel::new();
-    std::thread::scope(|s| {
-        let (done_tx, done_rx) = mpsc::channel::<()>();
-        let worker_token = token.clone();
-        let worker = s.spawn(move || {
-            let r = work(&worker_token);
-            let _ = done_tx.send(());
-            r
+    let (done_tx, done_rx) = mpsc::channel::<R>();
+    let worker_token = token.clone();
+    let out = rayon::in_place_scope(|s| {
+        s.spawn(move |_| {
+            let _ = done_tx.send(work(&worker_token));
         });
-        let join = |h: std::thread::ScopedJoinHandle<'_, R>| {
-            h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))
-        };
         loop {
             match done_rx.recv_timeout(interval) {
+                Ok(r) => return Some(Ok(r)),
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(e) = poll() {
                         token.cancel();
-                        join(worker);
-                        return Err(e);
+                        let _ = done_rx.recv();
+                        return Some(Err(e));
                     }
                 }
-                // Done (or the worker panicked, which join passes on).
-                _ => return Ok(join(worker)),
+                // The work panicked (dropping the sender): the scope passes the panic on as
+                // it closes.
+                Err(mpsc::RecvTimeoutError::Disconnected) => return None,
             }
         }
-    })
+    });
+    out.expect("the work either sent its result or panicked")
 }
 
 #[cfg(test)]
@@ -170,5 +172,17 @@ mod tests {
         let r: std::result::Result<u32, ()> =
             run_polling(Duration::from_millis(50), || Ok(()), |_| 7);
         assert_eq!(r, Ok(7));
+    }
+
+    /// A panic of the work reaches the caller with its own message.
+    #[test]
+    fn polling_passes_a_panic_on() {
+        let r = std::panic::catch_unwind(|| {
+            run_polling(Duration::from_millis(1), || Ok::<(), ()>(()), |_| -> u32 {
+                panic!("the work's own message")
+            })
+        });
+        let payload = r.expect_err("the panic reaches the caller");
+        assert_eq!(payload.downcast_ref::<&str>(), Some(&"the work's own message"));
     }
 }
