@@ -230,12 +230,29 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
     }
 }
 
-/// Up to [`VERTEX_LANES`] positions as f64 lanes (zeros past the end).
+/// Up to [`VERTEX_LANES`] positions as f64 lane arrays, `p[axis][lane]` (zeros past the
+/// end). A full block is read as one fixed-size array, so that LLVM loads it contiguously and
+/// shuffles it into lanes. Dead end: one loop for both cases compiled to masked gathers whose
+/// lanes were scattered to the stack and read back, a store-forwarding stall that was the
+/// largest single cost of the vertex pass.
 #[inline(always)]
-fn load_lanes(pos: &[[f32; 3]]) -> [[f64; 3]; VERTEX_LANES] {
-    let mut p = [[0.0f64; 3]; VERTEX_LANES];
-    for (l, q) in p.iter_mut().zip(pos) {
-        *l = [q[0] as f64, q[1] as f64, q[2] as f64];
+fn load_lanes(pos: &[[f32; 3]]) -> [[f64; VERTEX_LANES]; 3] {
+    let mut p = [[0.0f64; VERTEX_LANES]; 3];
+    match <&[[f32; 3]; VERTEX_LANES]>::try_from(pos) {
+        Ok(full) => {
+            for (l, q) in full.iter().enumerate() {
+                for c in 0..3 {
+                    p[c][l] = q[c] as f64;
+                }
+            }
+        }
+        Err(_) => {
+            for (l, q) in pos.iter().enumerate() {
+                for c in 0..3 {
+                    p[c][l] = q[c] as f64;
+                }
+            }
+        }
     }
     p
 }
@@ -245,7 +262,7 @@ fn load_lanes(pos: &[[f32; 3]]) -> [[f64; 3]; VERTEX_LANES] {
 pub(super) fn snap_lanes<const PERSPECTIVE: bool>(
     frame: &Frame,
     pose: &Pose,
-    p: &[[f64; 3]; VERTEX_LANES],
+    p: &[[f64; VERTEX_LANES]; 3],
 ) -> ([u64; VERTEX_LANES], [f64; VERTEX_LANES]) {
     pub(super) const L: usize = VERTEX_LANES;
     let one = frame.one as f64;
@@ -266,7 +283,7 @@ pub(super) fn snap_lanes<const PERSPECTIVE: bool>(
     let mut okey = [0.0f64; L];
     for l in 0..L {
         // `Pose::camera_from_world`: d = p - center, then dots with the axes.
-        let d = [p[l][0] - c0.x, p[l][1] - c0.y, p[l][2] - c0.z];
+        let d = [p[0][l] - c0.x, p[1][l] - c0.y, p[2][l] - c0.z];
         let x = d[0] * ax.x + d[1] * ax.y + d[2] * ax.z;
         let y = d[0] * ay.x + d[1] * ay.y + d[2] * ay.z;
         let z = d[0] * az.x + d[1] * az.y + d[2] * az.z;
