@@ -365,16 +365,22 @@ pub(super) fn small_fragments(
     }
 }
 
-/// A block of at most [`BOX_LANES`] triangles, padded with copies of `[0, 0, 0]` (lanes
-/// past the block's length, masked off by [`box_lanes`]).
+/// A block of at most [`BOX_LANES`] triangles as a full block: the block itself when it is
+/// full, else its copy into `pad` with copies of `[0, 0, 0]` after it (lanes past the block's
+/// length, masked off by [`box_lanes`]). Dead end: a copy of every block (returned by value)
+/// was stored to the stack in 64-byte pieces and read back at other offsets by the box pass,
+/// a store-forwarding stall on every block.
 #[inline(always)]
-pub(super) fn padded(block: &[[u32; 3]]) -> [[u32; 3]; BOX_LANES] {
+pub(super) fn padded<'a>(
+    block: &'a [[u32; 3]],
+    pad: &'a mut [[u32; 3]; BOX_LANES],
+) -> &'a [[u32; 3]; BOX_LANES] {
     match block.try_into() {
         Ok(b) => b,
         Err(_) => {
-            let mut full = [[0u32; 3]; BOX_LANES];
-            full[..block.len()].copy_from_slice(block);
-            full
+            *pad = [[0u32; 3]; BOX_LANES];
+            pad[..block.len()].copy_from_slice(block);
+            pad
         }
     }
 }

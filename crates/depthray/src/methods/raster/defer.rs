@@ -77,8 +77,9 @@ pub fn draw_cluster<S: Sink>(cv: &ClusterView, first: usize, r: &TileRect, sink:
         stride,
     } = *cv;
     let end = (first + BOX_LANES).min(src.tris.len());
-    let full = padded(&src.tris[first..end]);
-    let bb = box_lanes(frame, &verts.xy[..], &full, end - first);
+    let mut pad = [[0u32; 3]; BOX_LANES];
+    let full = padded(&src.tris[first..end], &mut pad);
+    let bb = box_lanes(frame, &verts.xy[..], full, end - first);
     debug_assert!(bb.clipped == 0);
     let cover = block_cover(frame, &bb);
     let index = |l: usize| src.index(first + l);

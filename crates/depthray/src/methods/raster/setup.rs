@@ -123,8 +123,9 @@ fn setup_chunk_body<C: Corners>(
                     }
                 }
             }
-            let full = padded(block);
-            let bb = box_lanes(frame, v, &full, block.len());
+            let mut pad = [[0u32; 3]; BOX_LANES];
+            let full = padded(block, &mut pad);
+            let bb = box_lanes(frame, v, full, block.len());
             if bb.clipped == 0 {
                 if bb.some == 0 {
                     // Every triangle culled: the usual block when triangles are much
@@ -133,7 +134,7 @@ fn setup_chunk_body<C: Corners>(
                     continue;
                 }
                 if src.defer {
-                    if let Some(c) = deferred(&bb, vkey, &full, base, src.outward) {
+                    if let Some(c) = deferred(&bb, vkey, full, base, src.outward) {
                         bins.tmp_refs.push(c);
                         continue;
                     }
