@@ -94,14 +94,15 @@ fn setup_chunk_body<C: Corners>(
         let blocks = tris.chunks(BOX_LANES);
         for (bi, block) in blocks.enumerate() {
             // The vertices of the block after next (their cache misses overlap this block's
-            // work). Dead end: no prefetch where the corners fit the L2 cache (the Bunny's) was
-            // slower, L2 latency being what the prefetch hides there.
+            // work): corners 0 and 2 of each triangle, corner 1 sharing a line with one of them
+            // often enough that its prefetch cost more than it hid. Dead ends: all three
+            // corners, slower on the Bunny and the Dragon alike; no prefetch, no faster where
+            // the corners fit the L2 cache (the Bunny's) and slower on the Dragon.
             if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
                 if live_block(bi + 2) {
                     for t in next {
-                        for &k in t {
-                            prefetch(v.ptr(k as usize));
-                        }
+                        prefetch(v.ptr(t[0] as usize));
+                        prefetch(v.ptr(t[2] as usize));
                     }
                 }
             }
