@@ -234,15 +234,6 @@ pub(super) struct BlockCover {
     pub(super) any: u16,
 }
 
-impl BlockCover {
-    pub(super) const NONE: BlockCover = BlockCover {
-        neg: 0,
-        flat: 0,
-        hit: [0; BOX_LANES],
-        any: 0,
-    };
-}
-
 /// Orientation and zero area of every unclipped lane of `bb`, and the coverage of the eight
 /// candidate centres of every small lane, as lane arrays (all 16 lanes computed, vectorised;
 /// the results of clipped lanes, and the coverage of lanes that are not small, wrap and are

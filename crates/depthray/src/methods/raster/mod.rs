@@ -15,7 +15,10 @@
 //!    boxes of 16 triangles at a time as lane arrays and drops those whose bounding box holds
 //!    no pixel centre (most of them on dense meshes); for a block with survivors, one 16-lane
 //!    kernel finds every triangle's orientation and the covered centres of the small ones
-//!    (box of at most 4 centres in one tile), which become 16-byte fragments at once. A larger
+//!    (box of at most 4 centres in one tile), which become 16-byte fragments at once. In views
+//!    with many triangles per pixel centre ([`setup::GATHER_TRIANGLES_PER_PIXEL`]), where most
+//!    blocks keep one or two, the survivors of successive blocks are gathered into full
+//!    blocks first, so the kernel runs once per 16 survivors. A larger
 //!    triangle gets its oriented fixed-point corners and a depth plane ([`triangle`]) and is
 //!    copied into the bins ([`bin`]) of the [`vocab::TILE`]-pixel square tiles it overlaps.
 //!    For views with at least as many pixel centres as triangles, in scenes made for several

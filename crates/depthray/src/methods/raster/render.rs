@@ -15,7 +15,7 @@ use super::cull::ViewCull;
 use super::defer::{draw_cluster, ClusterView};
 use super::frame::Frame;
 use super::resolve::{resolve_tile_body, ImageOut, Resolve};
-use super::setup::{setup_chunk, setup_chunk_views, ChunkView};
+use super::setup::{gathers_survivors, setup_chunk, setup_chunk_views, ChunkView};
 use super::tile::{raster, Coarse, CountSink, CountedZ, Sink, TileRect, ZSink, SLACK};
 use super::vertex::{transform_vertices, transform_views, Vertices, ViewsVertex, ViewsXy, VIEWS};
 use super::vocab::{Setup, Tiling, CLUSTER, TILE};
@@ -53,6 +53,15 @@ struct Scratch {
     many_xy: Vec<ViewsVertex>,
     bins: Vec<Bins>,
     tmp: Vec<Vec<Setup>>,
+}
+
+/// How a view is set up; the image is the same either way.
+#[derive(Clone, Copy)]
+struct Paths {
+    /// In cluster order ([`Raster::use_clusters`]).
+    clusters: bool,
+    /// The box pass's survivors gathered into full blocks ([`gathers_survivors`]).
+    gather: bool,
 }
 
 /// One view, set up and binned.
@@ -155,14 +164,14 @@ impl Raster {
         &'a self,
         camera: &Camera,
         stride: u32,
-        clusters: bool,
+        paths: Paths,
         verts: &'a mut Vertices,
         bins: &'a mut Vec<Bins>,
         tmp: &mut Vec<Vec<Setup>>,
     ) -> Prepared<'a> {
         let frame = self.frame(camera);
         let tiling = Tiling::new(camera.width, camera.height);
-        let src = if clusters {
+        let src = if paths.clusters {
             Source::clusters(self.order.get_or_init(|| Order::new(&self.mesh)))
         } else {
             Source::mesh(&self.mesh)
@@ -182,6 +191,7 @@ impl Raster {
             tiling,
             stride,
             cull: cull.as_ref(),
+            gather: paths.gather,
         };
         let chunks = src.tris.len().div_ceil(TRI_CHUNK);
         bins.resize_with(chunks, Default::default);
@@ -370,7 +380,11 @@ impl Renderer for Raster {
     fn render(&self, camera: &Camera, opts: &RenderOptions) -> Rendered {
         let stride = opts.row_stride.max(1);
         let pixels = camera.width as u64 * (camera.height as u64).div_ceil(stride as u64);
-        self.render_with(camera, opts, self.use_clusters(pixels))
+        let paths = Paths {
+            clusters: self.use_clusters(pixels),
+            gather: gathers_survivors(pixels, self.mesh.num_triangles()),
+        };
+        self.render_with(camera, opts, paths)
     }
 
     /// Views of one size with many triangles per pixel centre
@@ -412,6 +426,8 @@ impl Raster {
         let frames: Vec<Frame> = cameras.iter().map(|c| self.frame(c)).collect();
         let poses: Vec<_> = cameras.iter().map(|c| c.pose).collect();
         let tiling = Tiling::new(cameras[0].width, cameras[0].height);
+        let (w, h) = (cameras[0].width as u64, cameras[0].height as u64);
+        let gather = gathers_survivors(w * h.div_ceil(stride as u64), src.tris.len());
         let mut scratch: Vec<Scratch> = cameras.iter().map(|_| self.take_scratch()).collect();
         let mut xy = std::mem::take(&mut scratch[0].many_xy);
         {
@@ -452,6 +468,7 @@ impl Raster {
                         tiling,
                         stride,
                         cull: None,
+                        gather,
                     };
                     setup_chunk_views(&view, c * TRI_CHUNK, tris, bin, tmp);
                 }
@@ -482,15 +499,15 @@ impl Raster {
         out
     }
 
-    /// [`Renderer::render`], in cluster order or not (the image is the same).
-    fn render_with(&self, camera: &Camera, opts: &RenderOptions, clusters: bool) -> Rendered {
+    /// [`Renderer::render`], set up by `paths` (the image is the same whichever).
+    fn render_with(&self, camera: &Camera, opts: &RenderOptions, paths: Paths) -> Rendered {
         let stride = opts.row_stride.max(1);
         let t0 = Instant::now();
         let mut sc = self.take_scratch();
         let Scratch {
             verts, bins, tmp, ..
         } = &mut sc;
-        let p = self.prepare(camera, stride, clusters, verts, bins, tmp);
+        let p = self.prepare(camera, stride, paths, verts, bins, tmp);
         let out = self.draw(&p, camera, opts, t0.elapsed().as_secs_f64());
         self.give_scratch(sc);
         out
@@ -585,11 +602,14 @@ pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
     let r = Raster::new(mesh.clone());
     let mut sc = Scratch::default();
     let pixels = camera.width as u64 * camera.height as u64;
-    let clusters = clusters_apply(pixels, mesh.num_triangles());
+    let paths = Paths {
+        clusters: clusters_apply(pixels, mesh.num_triangles()),
+        gather: gathers_survivors(pixels, mesh.num_triangles()),
+    };
     let p = r.prepare(
         camera,
         1,
-        clusters,
+        paths,
         &mut sc.verts,
         &mut sc.bins,
         &mut sc.tmp,
@@ -690,17 +710,63 @@ mod tests {
                     row_stride: stride,
                     ..Default::default()
                 };
-                let a = r.render_with(&cam, &opts, false).image;
-                let b = r.render_with(&cam, &opts, true).image;
-                assert_eq!(a.triangle_id, b.triangle_id, "{name}, {view}: ids");
-                let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&a.depth), bits(&b.depth), "{name}, {view}: depths");
+                let paths = |clusters| Paths {
+                    clusters,
+                    gather: false,
+                };
+                let a = r.render_with(&cam, &opts, paths(false)).image;
+                let b = r.render_with(&cam, &opts, paths(true)).image;
+                assert_same(&a, &b, &format!("{name}, {view}"));
                 let inside = view.starts_with("inside"); // the Bunny is not around the origin
                 assert!(
                     inside || a.triangle_id.iter().any(|&i| i >= 0),
                     "{name}, {view}: empty"
                 );
             }
+        }
+    }
+
+    /// `a` and `b` bit for bit (ids and depths).
+    fn assert_same(a: &DepthImage, b: &DepthImage, what: &str) {
+        assert_eq!(a.triangle_id, b.triangle_id, "{what}: ids");
+        let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.depth), bits(&b.depth), "{what}: depths");
+    }
+
+    /// Gathering the box pass's survivors into full blocks changes no bit of any image: every
+    /// mesh and camera of [`clusters_change_no_pixel`] and small views (where the renderer
+    /// gathers), in mesh and in cluster order, against the blocks' kernels run as they are.
+    #[test]
+    fn gathering_changes_no_pixel() {
+        for (name, mesh) in meshes() {
+            let r = Raster::new(mesh.clone());
+            let mut views = cameras(&mesh);
+            for size in [24, 64] {
+                for (k, v) in ViewPreset::Fibonacci(3)
+                    .cameras(&mesh, size, size, Projection::Perspective, 40.0)
+                    .unwrap()
+                    .into_iter()
+                    .enumerate()
+                {
+                    views.push((format!("fib{k} {size}"), v.camera, 1));
+                }
+            }
+            let mut hits = 0;
+            for (view, cam, stride) in views {
+                let opts = RenderOptions {
+                    depth: DepthKind::Distance,
+                    row_stride: stride,
+                    ..Default::default()
+                };
+                for clusters in [false, true] {
+                    let paths = |gather| Paths { clusters, gather };
+                    let a = r.render_with(&cam, &opts, paths(false)).image;
+                    let b = r.render_with(&cam, &opts, paths(true)).image;
+                    assert_same(&a, &b, &format!("{name}, {view}, clusters {clusters}"));
+                    hits += a.hit_count();
+                }
+            }
+            assert!(hits > 0, "{name}: nothing drawn");
         }
     }
 
@@ -733,7 +799,11 @@ mod tests {
     fn culling(mesh: &Arc<Mesh>, cam: &Camera) -> (usize, usize) {
         let r = Raster::new(mesh.clone());
         let mut sc = Scratch::default();
-        let p = r.prepare(cam, 1, true, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
+        let paths = Paths {
+            clusters: true,
+            gather: false,
+        };
+        let p = r.prepare(cam, 1, paths, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
         let mut buf = TileBuf::new();
         let (mut tested, mut hidden) = (0, 0);
         for t in 0..p.tiling.count() {

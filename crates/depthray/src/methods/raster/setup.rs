@@ -2,7 +2,7 @@
 //! 3D or through the box pass, its survivors set up (clipped where needed) and binned to tiles.
 
 use super::bin::{bin_fragments, bin_refs, bin_setups, Bins, FragOut};
-use super::boxes::{block_cover, box_lanes, padded, small_box, BlockCover, BoxBlock, BOX_LANES};
+use super::boxes::{block_cover, box_lanes, padded, small_box, BoxBlock, BOX_LANES};
 use super::clip::{clip_triangle, MAX_POLY};
 use super::cluster::Source;
 use super::cull::{Verdict, ViewCull};
@@ -31,6 +31,20 @@ pub struct ChunkView<'a, C: Corners = &'a [u64]> {
     pub stride: u32,
     /// Clusters judged before the box pass (in cluster order).
     pub cull: Option<&'a ViewCull>,
+    /// The box pass's survivors are gathered into full blocks for the kernel
+    /// ([`Survivors`]), as [`gathers_survivors`] decides for the view.
+    pub gather: bool,
+}
+
+/// Triangles per traced pixel centre from which a view's survivors are gathered into full
+/// blocks for the kernel ([`Survivors`]): then most blocks have one or two survivors. Below,
+/// blocks hold more, and moving them lane by lane costs more than the kernels it saves.
+pub const GATHER_TRIANGLES_PER_PIXEL: u64 = 8;
+
+/// Whether a view of `pixels` traced centres of a mesh of `triangles` gathers its survivors
+/// (see [`GATHER_TRIANGLES_PER_PIXEL`]).
+pub fn gathers_survivors(pixels: u64, triangles: usize) -> bool {
+    triangles as u64 >= GATHER_TRIANGLES_PER_PIXEL * pixels
 }
 
 crate::simd_dispatch! {
@@ -45,7 +59,11 @@ crate::simd_dispatch! {
         bins: &mut Bins,
         tmp: &mut Vec<Setup>
     ) -> () {
-        setup_chunk_body(view, first, tris, bins, tmp)
+        if view.gather {
+            setup_chunk_body::<_, true>(view, first, tris, bins, tmp)
+        } else {
+            setup_chunk_body::<_, false>(view, first, tris, bins, tmp)
+        }
     }
 }
 
@@ -59,12 +77,16 @@ crate::simd_dispatch! {
         bins: &mut Bins,
         tmp: &mut Vec<Setup>
     ) -> () {
-        setup_chunk_body(view, first, tris, bins, tmp)
+        if view.gather {
+            setup_chunk_body::<_, true>(view, first, tris, bins, tmp)
+        } else {
+            setup_chunk_body::<_, false>(view, first, tris, bins, tmp)
+        }
     }
 }
 
 #[inline(always)]
-fn setup_chunk_body<C: Corners>(
+fn setup_chunk_body<C: Corners, const GATHER: bool>(
     view: &ChunkView<'_, C>,
     first: usize,
     tris: &[[u32; 3]],
@@ -81,6 +103,7 @@ fn setup_chunk_body<C: Corners>(
         tiling,
         stride,
         cull,
+        ..
     } = *view;
     tmp.clear();
     bins.tmp_refs.clear();
@@ -90,6 +113,7 @@ fn setup_chunk_body<C: Corners>(
     };
     let vkey = &verts.key[..];
     let live_block = |bi: usize| live.is_none_or(|(m, bit)| m[bi] & bit != 0);
+    let mut survivors = Survivors::new();
     if v.count() != 0 {
         let blocks = tris.chunks(BOX_LANES);
         for (bi, block) in blocks.enumerate() {
@@ -142,33 +166,24 @@ fn setup_chunk_body<C: Corners>(
                 }
             }
             let index = |l: usize| src.index(base + l);
-            let keys = |l: usize, neg: bool| orient(full[l].map(|k| vkey[k as usize]), neg);
-            let cover = if bb.some != 0 {
-                block_cover(frame, &bb)
-            } else {
-                BlockCover::NONE
-            };
-            // Small and large triangles in separate loops, not a branch per triangle (a fifth
-            // of the Dragon's survivors at 1024² are large, in no order).
-            let mut m = cover.any & bb.small;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let neg = (cover.neg >> l) & 1 != 0;
-                let (s, hit) = (bb.setup(l, neg, index(l)), cover.hit[l]);
-                frags.small(frame, tiling, stride, s, hit, || keys(l, neg));
-            }
-            let mut m = bb.some & !bb.small & !cover.flat;
-            while m != 0 {
-                let l = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if no_sampled_row(bb.v0[l], bb.v1[l], stride) {
-                    continue;
+            // Per view, as two loops (`GATHER`). Dead end: chosen per block (gathered up to 4
+            // or 8 survivors, the kernel on the block as it is above), or per view by a branch
+            // in one loop, both ways ran slower than either loop alone.
+            if !GATHER {
+                if bb.some != 0 {
+                    let out = (&mut frags, &mut *tmp);
+                    cover_block(frame, tiling, stride, vkey, &bb, full, index, out);
                 }
-                let neg = (cover.neg >> l) & 1 != 0;
-                let mut s = bb.setup(l, neg, index(l));
-                set_plane(frame, &mut s, keys(l, neg));
-                tmp.push(s);
+            } else {
+                let mut m = bb.some;
+                while m != 0 {
+                    let l = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    survivors.push(&bb, l, full[l], index(l));
+                    if survivors.n == BOX_LANES {
+                        survivors.cover(frame, tiling, stride, vkey, &mut frags, tmp);
+                    }
+                }
             }
             let mut m = bb.clipped;
             while m != 0 {
@@ -199,8 +214,126 @@ fn setup_chunk_body<C: Corners>(
             }
         }
     }
+    if survivors.n != 0 {
+        survivors.cover(frame, tiling, stride, vkey, &mut frags, tmp);
+    }
     let n = frags.n;
     bin_fragments(bins, n, tiling);
     bin_setups(bins, tmp, tiling);
     bin_refs(bins, tiling);
+}
+
+/// The unclipped survivors of the box pass that are not deferred, gathered from block to
+/// block into one block of up to [`BOX_LANES`] lanes for the kernel ([`block_cover`]), which
+/// then runs once per [`BOX_LANES`] survivors rather than once per block with a survivor (on
+/// dense meshes most blocks have one or two). The setups and fragments are those of the
+/// blocks they come from, in another order, which the z-test does not see (see
+/// [`super::bin::Bins`]).
+struct Survivors {
+    /// Lanes `0..n` (in `some`, and in `small` where small); the other lanes hold earlier
+    /// survivors or zeros, whose results are not used.
+    bb: BoxBlock,
+    /// The corners' vertices and the mesh index of each lane's triangle.
+    corners: [[u32; 3]; BOX_LANES],
+    index: [u32; BOX_LANES],
+    n: usize,
+}
+
+impl Survivors {
+    fn new() -> Survivors {
+        let lanes = [0i32; BOX_LANES];
+        Survivors {
+            bb: BoxBlock {
+                clipped: 0,
+                some: 0,
+                small: 0,
+                u0: lanes,
+                u1: lanes,
+                v0: lanes,
+                v1: lanes,
+                x: [lanes; 3],
+                y: [lanes; 3],
+            },
+            corners: [[0; 3]; BOX_LANES],
+            index: [0; BOX_LANES],
+            n: 0,
+        }
+    }
+
+    /// Lane `l` of `bb` (some, unclipped) as the next lane, `n < BOX_LANES`.
+    #[inline(always)]
+    fn push(&mut self, bb: &BoxBlock, l: usize, corners: [u32; 3], index: u32) {
+        let n = self.n & (BOX_LANES - 1);
+        let d = &mut self.bb;
+        (d.u0[n], d.u1[n], d.v0[n], d.v1[n]) = (bb.u0[l], bb.u1[l], bb.v0[l], bb.v1[l]);
+        for c in 0..3 {
+            d.x[c][n] = bb.x[c][l];
+            d.y[c][n] = bb.y[c][l];
+        }
+        d.some |= 1 << n;
+        d.small |= ((bb.small >> l) & 1) << n;
+        self.corners[n] = corners;
+        self.index[n] = index;
+        self.n += 1;
+    }
+
+    /// The kernel over the gathered lanes (see [`cover_block`]); then empty.
+    #[inline(always)]
+    fn cover(
+        &mut self,
+        frame: &Frame,
+        tiling: Tiling,
+        stride: u32,
+        vkey: &[f64],
+        frags: &mut FragOut,
+        tmp: &mut Vec<Setup>,
+    ) {
+        let index = |l: usize| self.index[l];
+        let out = (frags, tmp);
+        cover_block(frame, tiling, stride, vkey, &self.bb, &self.corners, index, out);
+        self.n = 0;
+        self.bb.some = 0;
+        self.bb.small = 0;
+    }
+}
+
+/// The kernel ([`block_cover`]) over the `some` lanes of `bb` (unclipped; `corners` their
+/// vertices, `index(l)` lane `l`'s mesh index): the small ones' fragments into `out.0`, the
+/// large ones' setups into `out.1`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn cover_block(
+    frame: &Frame,
+    tiling: Tiling,
+    stride: u32,
+    vkey: &[f64],
+    bb: &BoxBlock,
+    corners: &[[u32; 3]; BOX_LANES],
+    index: impl Fn(usize) -> u32,
+    (frags, tmp): (&mut FragOut, &mut Vec<Setup>),
+) {
+    let cover = block_cover(frame, bb);
+    let keys = |l: usize, neg: bool| orient(corners[l].map(|k| vkey[k as usize]), neg);
+    // Small and large triangles in separate loops, not a branch per triangle (a fifth of the
+    // Dragon's survivors at 1024² are large, in no order).
+    let mut m = cover.any & bb.small;
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let neg = (cover.neg >> l) & 1 != 0;
+        let (s, hit) = (bb.setup(l, neg, index(l)), cover.hit[l]);
+        frags.small(frame, tiling, stride, s, hit, || keys(l, neg));
+    }
+    let mut m = bb.some & !bb.small & !cover.flat;
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if no_sampled_row(bb.v0[l], bb.v1[l], stride) {
+            continue;
+        }
+        let neg = (cover.neg >> l) & 1 != 0;
+        let mut s = bb.setup(l, neg, index(l));
+        set_plane(frame, &mut s, keys(l, neg));
+        tmp.push(s);
+    }
 }
