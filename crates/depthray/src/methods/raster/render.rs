@@ -606,14 +606,7 @@ pub fn coverage_counts(mesh: &Arc<Mesh>, camera: &Camera) -> Vec<u32> {
         clusters: clusters_apply(pixels, mesh.num_triangles()),
         gather: gathers_survivors(pixels, mesh.num_triangles()),
     };
-    let p = r.prepare(
-        camera,
-        1,
-        paths,
-        &mut sc.verts,
-        &mut sc.bins,
-        &mut sc.tmp,
-    );
+    let p = r.prepare(camera, 1, paths, &mut sc.verts, &mut sc.bins, &mut sc.tmp);
     let tt = TILE * TILE;
     let mut count = vec![0u32; p.tiling.count() * tt];
     count

@@ -290,7 +290,16 @@ impl Survivors {
     ) {
         let index = |l: usize| self.index[l];
         let out = (frags, tmp);
-        cover_block(frame, tiling, stride, vkey, &self.bb, &self.corners, index, out);
+        cover_block(
+            frame,
+            tiling,
+            stride,
+            vkey,
+            &self.bb,
+            &self.corners,
+            index,
+            out,
+        );
         self.n = 0;
         self.bb.some = 0;
         self.bb.small = 0;
