@@ -31,13 +31,13 @@ pub struct ChunkView<'a, C: Corners = &'a [u64]> {
     pub stride: u32,
     /// Clusters judged before the box pass (in cluster order).
     pub cull: Option<&'a ViewCull>,
-    /// The box pass's survivors are gathered into full blocks for the kernel
-    /// ([`Survivors`]), as [`gathers_survivors`] decides for the view.
+    /// The box pass's survivors are gathered into full blocks for the kernel (`Survivors`),
+    /// as [`gathers_survivors`] decides for the view.
     pub gather: bool,
 }
 
 /// Triangles per traced pixel centre from which a view's survivors are gathered into full
-/// blocks for the kernel ([`Survivors`]): then most blocks have one or two survivors. Below,
+/// blocks for the kernel (`Survivors`): then most blocks have one or two survivors. Below,
 /// blocks hold more, and moving them lane by lane costs more than the kernels it saves.
 pub const GATHER_TRIANGLES_PER_PIXEL: u64 = 8;
 
