@@ -322,6 +322,8 @@ fn cover_block(
     (frags, tmp): (&mut FragOut, &mut Vec<Setup>),
 ) {
     let cover = block_cover(frame, bb);
+    // Dead end: prefetching the survivors' corner keys before the kernel (to hide their misses
+    // behind it) made every view slower, most survivors making no fragment.
     let keys = |l: usize, neg: bool| orient(corners[l].map(|k| vkey[k as usize]), neg);
     // Small and large triangles in separate loops, not a branch per triangle (a fifth of the
     // Dragon's survivors at 1024² are large, in no order).
