@@ -6,8 +6,9 @@ same rays in the same run, and a camera's rays through `cast_rays` against the p
 
 Incoherent rays: origins uniform on a sphere of twice the mesh's bounding radius, targets
 uniform in its bounding box, directions target - origin (not normalised). Coherent rays: the
-`front` camera's pixels (`Camera.rays()`, an (H, W, 3) grid), through `cast_rays`, through
-Open3D, and rendered by `Scene("bvh").render`.
+`front` camera's pixels (`Camera.rays()`, an (H, W, 3) grid), through `cast_rays` as the grid
+(4x4 packets) and as (N, 3) rows (single rays), through Open3D, and rendered by
+`Scene("bvh").render`.
 
 Each mesh and thread count runs in a fresh process (`RAYON_NUM_THREADS` for depthray, Open3D's
 `nthreads`), so that both libraries get the same number of threads. Within it the runners
@@ -82,7 +83,9 @@ def worker(a):
     res = {"mesh": Path(a.mesh).name, "triangles": mesh.num_triangles, "threads": threads,
            "rays": a.rays, "size": a.size}
     inc = {"depthray": lambda: scene.cast_rays(o, d)}
+    fo, fd = co.reshape(-1, 3), cd.reshape(-1, 3)
     coh = {"depthray": lambda: scene.cast_rays(co, cd),
+           "depthray flat": lambda: scene.cast_rays(fo, fd),
            "packet": lambda: scene.render(cam, threads=threads)}
     try:
         import open3d as o3d
@@ -107,6 +110,9 @@ def worker(a):
     assert np.array_equal(out["depthray"].t.view(np.uint32),
                           np.asarray(out["packet"]).reshape(-1).view(np.uint32)), \
         "camera rays through cast_rays differ from the rendered image"
+    for name in ("t", "triangle_id", "uv", "normal"):
+        assert np.array_equal(getattr(out["depthray"], name), getattr(out["depthray flat"], name)), \
+            f"the camera's rays as a grid and as (N, 3) rows differ in {name}"
     if "open3d" in out:
         res["camera_agree"], _ = check_against_open3d(
             out["depthray"].t, out["open3d"]["t_hit"].numpy(), "camera")
@@ -125,6 +131,8 @@ def show(r):
         print(f"  camera {r['size']}² {k:9s} {t * 1e3:8.1f} ms  {n / t / 1e6:6.2f} Mrays/s")
     print(f"  camera cast_rays / packet time: {cam['depthray'] / cam['packet']:.2f}"
           + (f", / open3d: {cam['depthray'] / cam['open3d']:.2f}" if "open3d" in cam else ""))
+    if "depthray flat" in cam:
+        print(f"  camera as (N, 3) rows / packet time: {cam['depthray flat'] / cam['packet']:.2f}")
 
 
 def main():

@@ -371,13 +371,15 @@ def cast_rays_section(doc: dict) -> List[str]:
     L = ["## cast_rays", "",
          f"`{doc['command']}`, run {doc['date']}.{load} Incoherent rays: origins on a sphere "
          "of twice the bounding radius, targets uniform in the bounding box; camera rays: the "
-         f"`front` view's {size}² pixels. Each mesh and thread count in a fresh process, the "
-         "runners alternating, median of the rounds; hits checked against Open3D's and the "
+         f"`front` view's {size}² pixels, as the (H, W, 3) grid `Camera.rays()` gives (traced "
+         "in 4x4 packets) and as (N, 3) rows (traced ray by ray). Each mesh and thread count "
+         "in a fresh process, the runners alternating, median of the rounds; hits checked against Open3D's and the "
          "camera's rays against its rendered image bit for bit. *× Open3D* is depthray's "
          "rays/s over Open3D's (above 1: depthray is faster).", "",
          "| mesh | threads | incoherent Mrays/s | Open3D Mrays/s | × Open3D | camera Mrays/s "
-         "| packet render Mrays/s | Open3D camera Mrays/s | × Open3D camera |",
-         "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+         "| camera as (N, 3) Mrays/s | packet render Mrays/s | Open3D camera Mrays/s "
+         "| × Open3D camera |",
+         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
 
     def rate(n, t):
         return f"{n / t / 1e6:.2f}" if t else "–"
@@ -388,7 +390,8 @@ def cast_rays_section(doc: dict) -> List[str]:
         o3, o3c = inc.get("open3d"), cam.get("open3d")
         L.append(f"| {r['mesh']} | {r['threads']} | {rate(n, inc['depthray'])} | {rate(n, o3)} | "
                  + (f"{o3 / inc['depthray']:.2f}" if o3 else "–")
-                 + f" | {rate(m, cam['depthray'])} | {rate(m, cam['packet'])} | {rate(m, o3c)} | "
+                 + f" | {rate(m, cam['depthray'])} | {rate(m, cam.get('depthray flat'))}"
+                 + f" | {rate(m, cam['packet'])} | {rate(m, o3c)} | "
                  + (f"{o3c / cam['depthray']:.2f}" if o3c else "–") + " |")
     return L + [""]
 

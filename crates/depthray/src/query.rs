@@ -6,9 +6,11 @@
 //!   units of the direction's length (as Open3D's `t_hit`), `inf` for a miss;
 //! - the ray is mapped into the mesh's [`crate::frame::Frame`] in f64 (origin centred and
 //!   scaled, direction scaled by a power of two into `[1, 2)` in length: exact) and rounded
-//!   once to f32, then traced one ray at a time through the BVH with the shared watertight test
-//!   and tie rule ([`crate::intersect`]): a camera's rays give the camera's image bit for bit,
-//!   and every ray gives the hit of a loop over every triangle;
+//!   once to f32, then traced through the BVH with the shared watertight test and tie rule
+//!   ([`crate::intersect`]): one ray at a time (eight interleaved per thread), or, for a grid
+//!   of rays on a mesh coarse against it ([`RayQuery::cast_rows`]), in 4x4 packets of
+//!   neighbours as a view is rendered. Either way a camera's rays give the camera's image bit
+//!   for bit, and every ray gives the hit of a loop over every triangle;
 //! - a hit needs `t_min <= t <= t_max` (and `t > 0`);
 //! - `uv` are the hit's barycentrics `(u, v)` with the point `(1 - u - v) p0 + u p1 + v p2`
 //!   (Embree's and Open3D's convention); `normal` is the unit geometric normal of the hit
@@ -33,9 +35,10 @@ use crate::methods::instanced_bvh::SharedBvh;
 use crate::simd::prefetch;
 use std::sync::{Arc, OnceLock};
 
-/// Rays per parallel task. Dead end: runs of 16 rays from one origin within 2.6 degrees (a
-/// camera's row) through the packet tracer made a 512² camera's rays faster on the Bunny but
-/// slower on the Dragon than the interleaved single rays.
+/// Rays per parallel task. Dead end: runs of 16 consecutive rays of a flat array from one
+/// origin within 2.6 degrees (a camera's row) through the packet tracer made a 512² camera's
+/// rays faster on the Bunny but slower on the Dragon than the interleaved single rays; a
+/// grid's 4x4 tiles ([`RayQuery::cast_rows`]) are coherent enough on both.
 const TASK: usize = 1024;
 
 /// What ray queries trace: a mesh and its BVH, or a scene of instances sharing geometry
