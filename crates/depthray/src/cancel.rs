@@ -178,11 +178,16 @@ mod tests {
     #[test]
     fn polling_passes_a_panic_on() {
         let r = std::panic::catch_unwind(|| {
-            run_polling(Duration::from_millis(1), || Ok::<(), ()>(()), |_| -> u32 {
-                panic!("the work's own message")
-            })
+            run_polling(
+                Duration::from_millis(1),
+                || Ok::<(), ()>(()),
+                |_| -> u32 { panic!("the work's own message") },
+            )
         });
         let payload = r.expect_err("the panic reaches the caller");
-        assert_eq!(payload.downcast_ref::<&str>(), Some(&"the work's own message"));
+        assert_eq!(
+            payload.downcast_ref::<&str>(),
+            Some(&"the work's own message")
+        );
     }
 }
