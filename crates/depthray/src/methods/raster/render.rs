@@ -474,6 +474,8 @@ impl Raster {
                 }
             });
         let prepare_s = t0.elapsed().as_secs_f64() / cameras.len() as f64;
+        // Dead end: the views' tile passes in parallel (each still parallel over its tiles) were
+        // no faster on 100 Bunny views at 64² and 128² on two threads.
         let out = cameras
             .iter()
             .zip(frames)
