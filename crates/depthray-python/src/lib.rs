@@ -676,11 +676,15 @@ fn ray_hits(py: Python<'_>, h: CoreRayHits) -> PyResult<RayHits> {
 type Rows = Vec<[f64; 3]>;
 
 /// Origins and directions as float64 rows: (N, 3) each, or (..., 3) of the same shape
-/// (flattened, as Open3D keeps the leading shape of its inputs).
-fn ray_arrays(origins: &Bound<'_, PyAny>, directions: &Bound<'_, PyAny>) -> PyResult<(Rows, Rows)> {
-    let (o, d) = (
-        rows_any(origins, "origins")?,
-        rows_any(directions, "directions")?,
+/// (flattened, as Open3D keeps the leading shape of its inputs); and `W` when both are
+/// (H, W, 3) arrays (a grid of rays, as `Camera.rays()` gives).
+fn ray_arrays(
+    origins: &Bound<'_, PyAny>,
+    directions: &Bound<'_, PyAny>,
+) -> PyResult<(Rows, Rows, Option<usize>)> {
+    let ((o, so), (d, sd)) = (
+        rows_shaped(origins, "origins")?,
+        rows_shaped(directions, "directions")?,
     );
     if o.len() != d.len() {
         return Err(PyValueError::new_err(format!(
@@ -689,26 +693,17 @@ fn ray_arrays(origins: &Bound<'_, PyAny>, directions: &Bound<'_, PyAny>) -> PyRe
             d.len()
         )));
     }
-    Ok((o, d))
-}
-
-/// `W` when origins and directions are both (H, W, 3) arrays (a grid of rays), else `None`.
-fn grid_width(
-    origins: &Bound<'_, PyAny>,
-    directions: &Bound<'_, PyAny>,
-) -> PyResult<Option<usize>> {
-    let shape = |a: &Bound<'_, PyAny>| -> PyResult<Vec<usize>> {
-        a.py()
-            .import("numpy")?
-            .call_method1("shape", (a,))?
-            .extract()
-    };
-    let (so, sd) = (shape(origins)?, shape(directions)?);
-    Ok((so.len() == 3 && so == sd).then(|| so[1]))
+    let width = (so.len() == 3 && so == sd).then(|| so[1]);
+    Ok((o, d, width))
 }
 
 /// An (..., 3) array as float64 rows.
 fn rows_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
+    Ok(rows_shaped(obj, what)?.0)
+}
+
+/// [`rows_any`] and the array's shape.
+fn rows_shaped(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<[f64; 3]>, Vec<usize>)> {
     let np = obj.py().import("numpy")?;
     let a = np
         .call_method1("asarray", (obj,))
@@ -720,7 +715,7 @@ fn rows_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
         )));
     }
     let flat = a.call_method1("reshape", ((-1i64, 3i64),))?;
-    array3(&flat, what)
+    Ok((array3(&flat, what)?, shape))
 }
 
 /// A scene prepared for one method; `render` once per view (see `depthray.Scene`, the Python
@@ -1001,9 +996,8 @@ impl Scene {
         t_min: f64,
         t_max: f64,
     ) -> PyResult<RayHits> {
-        let (o, d) = ray_arrays(origins, directions)?;
-        // An (H, W, 3) grid (as `Camera.rays()` gives) is passed as rows of W rays.
-        let width = grid_width(origins, directions)?;
+        // An (H, W, 3) grid is passed as rows of W rays.
+        let (o, d, width) = ray_arrays(origins, directions)?;
         let h = py
             .detach(|| {
                 self.0.ray_query().and_then(|q| match width {
@@ -1025,7 +1019,7 @@ impl Scene {
         t_max: f64,
         t_min: f64,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let (o, d) = ray_arrays(origins, directions)?;
+        let (o, d, _) = ray_arrays(origins, directions)?;
         let r = py
             .detach(|| {
                 self.0
@@ -1043,7 +1037,7 @@ impl Scene {
         origins: &Bound<'py, PyAny>,
         directions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<i32>>> {
-        let (o, d) = ray_arrays(origins, directions)?;
+        let (o, d, _) = ray_arrays(origins, directions)?;
         let r = py
             .detach(|| {
                 self.0

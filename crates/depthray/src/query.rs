@@ -74,7 +74,6 @@ pub struct RayHits {
     pub normal: Vec<[f32; 3]>,
 }
 
-/// One ray in the local frame: the f32 ray and the factor turning its `t` into world `t`.
 /// Rays mapped into the local frame, as two arrays (the rays are what the traversal reads).
 #[derive(Default)]
 struct LocalRays {
@@ -227,7 +226,7 @@ impl RayQuery {
                 let bounds = ray_bounds(&bounds);
                 let rays = &local.rays;
                 let mut hits = vec![Hit::NONE; rays.len()];
-                let mut at = vec![0; rays.len()];
+                let mut at = vec![u32::MAX; rays.len()];
                 let mut bary = vec![[0.0f32; 2]; rays.len()];
                 // A mesh's hits have their leaf record (`at`) and normal; single rays also
                 // their barycentrics.
@@ -263,7 +262,7 @@ impl RayQuery {
                             let b = match rows {
                                 None => bary[i],
                                 Some(_) => {
-                                    let c = leaf_corners(&bvh.tris[a]);
+                                    let c = bvh.tris[a].corners();
                                     PreparedRay::new(&rays[i])
                                         .barycentrics(c[0], c[1], c[2])
                                         .unwrap_or_default()
@@ -423,16 +422,10 @@ impl RayQuery {
 /// Hits this many rays ahead have their leaf record and normal prefetched.
 const PREFETCH_AHEAD: usize = 8;
 
-/// The traced corners of a leaf record.
-fn leaf_corners(t: &LeafTri) -> [Vec3; 3] {
-    let p = &t.p;
-    [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]))
-}
-
 /// The traced (f32, frame) and world (f64) corners of the leaf record `t` of `mesh`'s BVH:
 /// the same f32 corners as `Mesh::corners`.
 fn leaf_world_corners(mesh: &Mesh, t: &LeafTri) -> ([Vec3; 3], [DVec3; 3]) {
-    let c = leaf_corners(t);
+    let c = t.corners();
     let world = if mesh.world_is_traced() {
         c.map(|v| v.as_f64())
     } else {
@@ -690,8 +683,6 @@ mod tests {
         }
     }
 
-    /// Many rays at once (walked several at a time per thread) give each ray the answer it
-    /// gets alone.
     /// A camera's rays as rows (4x4 packets, partial tiles at the right and bottom edges)
     /// give `cast`'s answers bit for bit, perspective and orthographic, on a mesh far from the
     /// origin (so the local frame matters); a finite interval keeps to single rays.
@@ -738,6 +729,8 @@ mod tests {
         }
     }
 
+    /// Many rays at once (walked several at a time per thread) give each ray the answer it
+    /// gets alone.
     #[test]
     fn rays_together_keep_their_own_answers() {
         let mesh = Arc::new(crate::test_util::perturbed_icosphere(3, 1.0, 0.2));

@@ -6,8 +6,9 @@
 //! built and tested) and again for two levels, and picks one per call from a level detected
 //! once: `avx2` (with BMI1/2, LZCNT and POPCNT, every AVX2 CPU has them: mask counts and bit
 //! scans are single instructions) and `avx512` (F, BW, DQ and VL: 64-bit lane products and
-//! masked 256-bit operations are native; a CPU with AVX-512F alone gets `avx2`). Rust never contracts `a * b + c` into an FMA on its own, so every level
-//! performs the same IEEE operations and gives bit-identical results.
+//! masked 256-bit operations are native; a CPU with AVX-512F alone gets `avx2`). Rust never
+//! contracts `a * b + c` into an FMA on its own, so every level performs the same IEEE
+//! operations and gives bit-identical results.
 //!
 //! `DEPTHRAY_SIMD=scalar|avx2|avx512|auto` (default `auto`) forces a level (never above what
 //! the CPU supports), for tests and benchmarks.
@@ -72,9 +73,9 @@ impl SlabRay {
 /// interval `[max(0, near), far * slack]` is non-empty, starts at or before `limit` and ends
 /// at or after `t_lo`, and the entry distances `max(0, near)`.
 ///
-/// `lo[axis][box]`, `hi[axis][box]`: the boxes (empty ones `+inf`, `-inf`: never hit). Per axis the slab distances are `(plane - o) * inv`; a NaN distance
-/// (`0 * inf`, the ray in a slab plane) loses every comparison, so it never narrows the
-/// interval. The AVX2 kernel (used at levels `avx2` and `avx512`) and the lane loop give the
+/// `lo[axis][box]`, `hi[axis][box]`: the boxes (empty ones `+inf`, `-inf`: never hit). Per
+/// axis the slab distances are `(plane - o) * inv`; a NaN distance (`0 * inf`, the ray in a
+/// slab plane) loses every comparison, so it never narrows the interval. The AVX2 kernel (used at levels `avx2` and `avx512`) and the lane loop give the
 /// same results bit for bit: `max(x, acc)` and `min(x, acc)` keep `acc` on NaN or equality,
 /// as `maxps`/`minps` do with `acc` second.
 #[inline(always)]

@@ -125,7 +125,10 @@ struct Walk {
 }
 
 impl Walk {
-    fn new(ray: &Ray, (t_lo, t_hi): (f32, f32)) -> Walk {
+    /// The walk of `ray` within `(t_lo, t_hi)`, from the root, on `stack` (emptied).
+    #[inline(always)]
+    fn with_stack(ray: &Ray, (t_lo, t_hi): (f32, f32), mut stack: Vec<(u32, f32)>) -> Walk {
+        stack.clear();
         Walk {
             pr: PreparedRay::new(ray),
             br: SlabRay::new(ray.origin.to_array(), ray.dir.to_array()),
@@ -137,23 +140,19 @@ impl Walk {
             count: 0,
             vwd: [0.0; 3],
             code: 0,
-            stack: Vec::with_capacity(256),
+            stack,
         }
+    }
+
+    fn new(ray: &Ray, bounds: (f32, f32)) -> Walk {
+        Walk::with_stack(ray, bounds, Vec::with_capacity(256))
     }
 
     /// Starts the walk of another ray in place, keeping the stack's allocation.
     #[inline(always)]
-    fn restart(&mut self, ray: &Ray, (t_lo, t_hi): (f32, f32)) {
-        self.pr = PreparedRay::new(ray);
-        self.br = SlabRay::new(ray.origin.to_array(), ray.dir.to_array());
-        self.t_lo = t_lo;
-        self.t_hi = t_hi;
-        self.limit = t_hi;
-        self.best = Hit::NONE;
-        self.at = u32::MAX;
-        self.count = 0;
-        self.code = 0;
-        self.stack.clear();
+    fn restart(&mut self, ray: &Ray, bounds: (f32, f32)) {
+        let stack = std::mem::take(&mut self.stack);
+        *self = Walk::with_stack(ray, bounds, stack);
     }
 
     /// Visits the next node or leaf; false when the walk is over. The node or leaf to visit
@@ -183,10 +182,8 @@ impl Walk {
                     todo &= todo - 1;
                     let tri = &block[l];
                     let (t, vwd) = if lanes.on_edge >> l & 1 != 0 {
-                        let p = &tri.p;
-                        let c =
-                            |i: usize| crate::geom::Vec3::new(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
-                        match self.pr.solve(c(0), c(1), c(2)) {
+                        let [a, b, c] = tri.corners();
+                        match self.pr.solve(a, b, c) {
                             Some((t, [_, v, w], det)) => (t, [v, w, det]),
                             None => continue,
                         }

@@ -7,6 +7,7 @@
 //! repeatedly opens the inner child of largest surface area until it has [`WIDTH`] children.
 
 use super::build::{BinNode, BinaryBvh, BuildStats, MAX_TRIANGLES};
+use crate::geom::Vec3;
 use crate::mesh::Mesh;
 
 /// Children per wide node. 8 (one AVX2 register per coordinate) against 4: 4-5 % fewer
@@ -48,6 +49,15 @@ pub const FIRST_MASK: u32 = (1 << COUNT_SHIFT) - 1;
 pub struct LeafTri {
     pub p: [f32; 9],
     pub index: u32,
+}
+
+impl LeafTri {
+    /// The three corners (the mesh's traced f32 corners of triangle `index`).
+    #[inline(always)]
+    pub fn corners(&self) -> [Vec3; 3] {
+        let p = &self.p;
+        [0, 1, 2].map(|k| Vec3::new(p[3 * k], p[3 * k + 1], p[3 * k + 2]))
+    }
 }
 
 /// The BVH of one mesh: wide nodes, leaf triangles and the build's statistics.
