@@ -52,6 +52,38 @@ def test_a_grid_of_rays_equals_the_same_rays_as_rows(projection):
         np.testing.assert_array_equal(grid.triangle_id, rows.triangle_id)
 
 
+def test_every_array_layout_gives_the_same_answers():
+    # float64 and float32 in C order are read in place; strided, Fortran-order, misaligned
+    # and integer arrays are converted first. Every layout of the same values answers alike.
+    mesh = depthray.load_mesh(depthray.example_mesh_path())
+    scene = depthray.Scene(mesh, "bvh")
+    rng = np.random.default_rng(3)
+    v = np.asarray(mesh.vertices, np.float64)
+    o32 = rng.uniform(-2, 2, (500, 3)).astype(np.float32)
+    d32 = (rng.uniform(v.min(0), v.max(0), (500, 3)) - o32).astype(np.float32)
+    want = scene.cast_rays(o32.astype(np.float64), d32.astype(np.float64))
+    assert (want.triangle_id >= 0).sum() > 100
+    buf = np.empty(500 * 3 * 8 + 1, np.uint8)
+    misaligned = np.frombuffer(buf.data, np.float64, 1500, offset=1).reshape(500, 3)
+    misaligned[:] = d32
+    layouts = {
+        "float32": (o32, d32),
+        "strided": (np.repeat(o32, 2, axis=0)[::2], np.repeat(d32, 2, axis=0)[::2]),
+        "fortran": (np.asfortranarray(o32), np.asfortranarray(d32.astype(np.float64))),
+        "misaligned": (o32, misaligned),
+        "leading shape": (o32.reshape(5, 10, 10, 3), d32.reshape(5, 10, 10, 3)),
+    }
+    for name, (o, d) in layouts.items():
+        got = scene.cast_rays(o, d)
+        for field in ("t", "triangle_id", "uv", "normal"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(want, field), name)
+        np.testing.assert_array_equal(scene.occluded(o, d), want.triangle_id >= 0, name)
+    ints = np.array([[0, 0, -3], [5, 5, -3]])
+    hits = scene.cast_rays(np.array([[0.0, 0.0, -3.0], [5.0, 5.0, -3.0]]), ints * 0 + [0, 0, 1])
+    np.testing.assert_array_equal(scene.cast_rays(ints, ints * 0 + [0, 0, 1]).t, hits.t)
+    np.testing.assert_array_equal(scene.contains(o32), scene.contains(o32.astype(np.float64)))
+
+
 def test_known_answers_on_a_box():
     scene = depthray.Scene(box(), "raster")
     o = np.array([[0.1, 0.2, -5.0], [3.0, 3.0, -5.0], [0.0, 0.1, 0.2]])

@@ -14,13 +14,13 @@ use depthray::job::{
 };
 use depthray::mesh::WorldPositions;
 use depthray::output::OutputFormat;
-use depthray::query::RayHits as CoreRayHits;
+use depthray::query::{LentRows, RayHits as CoreRayHits};
 use depthray::surface::{NormalFrame, SurfaceRequest};
 use depthray::views::{UpAxis, ViewPreset};
 use depthray::{DepthImage, DepthKind, Error, Method, RenderOptions};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike2, PyArrayMethods,
-    PyReadonlyArray2, PyReadonlyArray3,
+    PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -672,38 +672,53 @@ fn ray_hits(py: Python<'_>, h: CoreRayHits) -> PyResult<RayHits> {
     })
 }
 
-/// Rows of three float64 values.
-type Rows = Vec<[f64; 3]>;
+/// An (N, 3) array of coordinates as ray queries read it: in place (no copy) when NumPy
+/// gives it as float64 or float32 in C order, else converted by NumPy to float64 first.
+enum Coords<'py> {
+    F64(PyReadonlyArray2<'py, f64>),
+    F32(PyReadonlyArray2<'py, f32>),
+}
 
-/// Origins and directions as float64 rows: (N, 3) each, or (..., 3) of the same shape
-/// (flattened, as Open3D keeps the leading shape of its inputs); and `W` when both are
-/// (H, W, 3) arrays (a grid of rays, as `Camera.rays()` gives).
-fn ray_arrays(
-    origins: &Bound<'_, PyAny>,
-    directions: &Bound<'_, PyAny>,
-) -> PyResult<(Rows, Rows, Option<usize>)> {
+impl Coords<'_> {
+    /// The rows, lent to the query: read while the GIL is released, so a Python thread could
+    /// write the array meanwhile; `LentRows` reads each value once, and such a write changes
+    /// only the answers for its rows.
+    fn lend(&self) -> LentRows<'_> {
+        // SAFETY: `coords` made the array C-contiguous (N, 3) and aligned; the borrow held by
+        // `self` keeps it alive and unresized for as long as the rows are lent.
+        unsafe {
+            match self {
+                Coords::F64(a) => LentRows::f64(a.data(), a.shape()[0]),
+                Coords::F32(a) => LentRows::f32(a.data(), a.shape()[0]),
+            }
+        }
+    }
+}
+
+/// Origins and directions: (N, 3) each, or (..., 3) of the same shape (flattened, as Open3D
+/// keeps the leading shape of its inputs); and `W` when both are (H, W, 3) arrays (a grid of
+/// rays, as `Camera.rays()` gives).
+fn ray_arrays<'py>(
+    origins: &Bound<'py, PyAny>,
+    directions: &Bound<'py, PyAny>,
+) -> PyResult<(Coords<'py>, Coords<'py>, Option<usize>)> {
     let ((o, so), (d, sd)) = (
-        rows_shaped(origins, "origins")?,
-        rows_shaped(directions, "directions")?,
+        coords(origins, "origins")?,
+        coords(directions, "directions")?,
     );
-    if o.len() != d.len() {
+    if so.iter().product::<usize>() != sd.iter().product::<usize>() {
         return Err(PyValueError::new_err(format!(
             "origins and directions must have the same number of rays, got {} and {}",
-            o.len(),
-            d.len()
+            so.iter().product::<usize>() / 3,
+            sd.iter().product::<usize>() / 3
         )));
     }
     let width = (so.len() == 3 && so == sd).then(|| so[1]);
     Ok((o, d, width))
 }
 
-/// An (..., 3) array as float64 rows.
-fn rows_any(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
-    Ok(rows_shaped(obj, what)?.0)
-}
-
-/// [`rows_any`] and the array's shape.
-fn rows_shaped(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<[f64; 3]>, Vec<usize>)> {
+/// An (..., 3) array as [`Coords`] of its rows, and the array's shape.
+fn coords<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<(Coords<'py>, Vec<usize>)> {
     let np = obj.py().import("numpy")?;
     let a = np
         .call_method1("asarray", (obj,))
@@ -714,8 +729,28 @@ fn rows_shaped(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<[f64; 3]>, V
             "{what} must have shape (N, 3) (or (..., 3)), got {shape:?}"
         )));
     }
+    // A view where NumPy can make one.
     let flat = a.call_method1("reshape", ((-1i64, 3i64),))?;
-    Ok((array3(&flat, what)?, shape))
+    if let Ok(x) = flat.extract::<PyReadonlyArray2<'py, f64>>() {
+        if x.is_c_contiguous() && x.data().is_aligned() {
+            return Ok((Coords::F64(x), shape));
+        }
+    } else if let Ok(x) = flat.extract::<PyReadonlyArray2<'py, f32>>() {
+        if x.is_c_contiguous() && x.data().is_aligned() {
+            return Ok((Coords::F32(x), shape));
+        }
+    }
+    // A new float64 array in C order (aligned, as NumPy allocates).
+    let kw = PyDict::new(obj.py());
+    kw.set_item("dtype", "float64")?;
+    kw.set_item("order", "C")?;
+    let c = np
+        .call_method("array", (flat,), Some(&kw))
+        .and_then(|c| c.extract::<PyReadonlyArray2<'py, f64>>())
+        .map_err(|e| {
+            PyValueError::new_err(format!("{what} must be an (N, 3) array of numbers: {e}"))
+        })?;
+    Ok((Coords::F64(c), shape))
 }
 
 /// A scene prepared for one method; `render` once per view (see `depthray.Scene`, the Python
@@ -998,6 +1033,7 @@ impl Scene {
     ) -> PyResult<RayHits> {
         // An (H, W, 3) grid is passed as rows of W rays.
         let (o, d, width) = ray_arrays(origins, directions)?;
+        let (o, d) = (o.lend(), d.lend());
         let h = py
             .detach(|| {
                 self.0.ray_query().and_then(|q| match width {
@@ -1020,6 +1056,7 @@ impl Scene {
         t_min: f64,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let (o, d, _) = ray_arrays(origins, directions)?;
+        let (o, d) = (o.lend(), d.lend());
         let r = py
             .detach(|| {
                 self.0
@@ -1038,6 +1075,7 @@ impl Scene {
         directions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<i32>>> {
         let (o, d, _) = ray_arrays(origins, directions)?;
+        let (o, d) = (o.lend(), d.lend());
         let r = py
             .detach(|| {
                 self.0
@@ -1059,7 +1097,8 @@ impl Scene {
         py: Python<'py>,
         points: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let p = rows_any(points, "points")?;
+        let p = coords(points, "points")?.0;
+        let p = p.lend();
         let r = py
             .detach(|| self.0.ray_query().and_then(|q| q.contains(&p)))
             .map_err(err)?;

@@ -4,7 +4,11 @@
 //! sample of rays. Timings (CPU time of the one thread, best
 //! of 3) are printed, never asserted.
 //!
-//! `cargo run --release --example single_rays -- MESH [--rays N]`
+//! `cargo run --release --example single_rays -- MESH [--rays N] [--camera SIZE]`
+//!
+//! With `--camera SIZE`, the `front` view's SIZE² rays (a grid, as `Camera::rays` gives them)
+//! instead: the view rendered by `bvh`, the grid through the packet traversal alone
+//! (`Bvh::nearest_tiles`), and `RayQuery::cast_rows` (the traversal and everything around it).
 //!
 //! Rays as `benches/cast_rays.py` makes them: origins uniform on a sphere of twice the bounding
 //! radius, targets uniform in the bounding box.
@@ -12,12 +16,14 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use depthray::camera::Ray;
+use depthray::camera::{Projection, Ray};
 use depthray::geom::DVec3;
 use depthray::intersect::{Hit, PreparedRay};
+use depthray::mesh::Mesh;
 use depthray::methods::bvh::{Bvh, RayBounds};
 use depthray::query::RayQuery;
 use depthray::test_util::hash01;
+use depthray::{Method, RenderOptions, Scene};
 
 /// Seconds this thread has run on a CPU (Linux schedstat; wall time elsewhere): on a shared
 /// machine, time spent waiting for a core is not counted.
@@ -60,6 +66,11 @@ fn main() {
             .expect("mesh")
             .mesh,
     );
+    if let Some(i) = args.iter().position(|a| a == "--camera") {
+        let size = args[i + 1].parse().expect("--camera SIZE");
+        camera_grid(path, mesh, size);
+        return;
+    }
     let (lo, hi) = mesh.world_bounds().expect("triangles");
     let c = (lo + hi) * 0.5;
     let r = (hi - lo).length() * 0.5;
@@ -160,5 +171,82 @@ fn main() {
                 .expect("cast")
         });
         println!("cast, misses  {:7.1} ns/ray", t * 1e9 / n as f64);
+    });
+}
+
+/// The `front` view's rays of `mesh` at `size`²: render, packet traversal, `cast_rows`.
+fn camera_grid(path: &str, mesh: Arc<Mesh>, size: u32) {
+    let camera = depthray::views::ViewPreset::parse("front")
+        .and_then(|p| p.cameras(&mesh, size, size, Projection::Perspective, 60.0))
+        .expect("camera")
+        .remove(0)
+        .camera;
+    let (origins, dirs) = camera.rays();
+    let n = origins.len();
+    let w = size as usize;
+    let scene = Scene::new(mesh.clone(), Method::Bvh).expect("scene");
+    let query = scene.ray_query();
+    query
+        .cast_rows(&origins[..w], &dirs[..w], w, 0.0, f64::INFINITY)
+        .expect("cast");
+    let bvh = Bvh::build(&mesh);
+    let frame = *mesh.frame();
+    // The local rays as `RayQuery` makes them (a camera's directions are in [1, 2) already).
+    let rays: Vec<Ray> = origins
+        .iter()
+        .zip(&dirs)
+        .map(|(o, d)| Ray {
+            origin: frame.to_local(DVec3::from_array(*o)).as_f32(),
+            dir: DVec3::from_array(*d).as_f32(),
+        })
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let opts = RenderOptions::default();
+    // Best wall time of 20 calls (this thread's CPU time is counted in scheduler ticks, too
+    // coarse for a call of milliseconds).
+    let best_of = |f: &mut dyn FnMut()| {
+        f();
+        (0..20)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    pool.install(|| {
+        let mut image = None;
+        let t_render = best_of(&mut || image = Some(scene.render(&camera, &opts).expect("render")));
+        let mut hits = vec![Hit::NONE; n];
+        let t_tiles = best_of(&mut || bvh.nearest_tiles(&rays, w, &mut hits));
+        let mut cast = None;
+        let t_cast = best_of(&mut || {
+            cast = Some(
+                query
+                    .cast_rows(&origins, &dirs, w, 0.0, f64::INFINITY)
+                    .expect("cast"),
+            )
+        });
+        let (cast, image) = (cast.expect("cast"), image.expect("render"));
+        assert!(cast
+            .t
+            .iter()
+            .zip(&image.image.depth)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        let hit = hits.iter().filter(|h| h.is_hit()).count();
+        println!(
+            "{path}: front camera {size}², {:.1} % hit, one thread, ns/ray:",
+            100.0 * hit as f64 / n as f64
+        );
+        for (what, t) in [
+            ("render (bvh)", t_render),
+            ("nearest_tiles", t_tiles),
+            ("cast_rows", t_cast),
+        ] {
+            println!("  {what:14} {:6.1} ({:.3} ms)", t * 1e9 / n as f64, t * 1e3);
+        }
     });
 }

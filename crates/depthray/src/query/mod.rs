@@ -5,7 +5,8 @@
 //! - a ray is `origin + t * direction` in world units, the direction not normalised; `t` is in
 //!   units of the direction's length (as Open3D's `t_hit`), `inf` for a miss;
 //! - the ray is mapped into the mesh's [`crate::frame::Frame`] in f64 (origin centred and
-//!   scaled, direction scaled by a power of two into `[1, 2)` in length: exact) and rounded
+//!   scaled, direction scaled by a power of two so that its largest component is in `[1, 2)`:
+//!   exact) and rounded
 //!   once to f32, then traced through the BVH with the shared watertight test and tie rule
 //!   ([`crate::intersect`]): one ray at a time (eight interleaved per thread), or, for a grid
 //!   of rays on a mesh coarse against it ([`RayQuery::cast_rows`]), in 4x4 packets of
@@ -21,6 +22,10 @@
 //!   (watertight) meshes away from the surface; a ray grazing an edge (counted by both
 //!   triangles there) is outvoted. For an open mesh the answer is the same vote and means
 //!   little: a point in a cup is "inside" only for the rays that leave through its walls.
+
+mod rows;
+
+pub use rows::{Coordinate, LentRows, Rows};
 
 use rayon::prelude::*;
 
@@ -136,8 +141,8 @@ impl RayQuery {
     /// The nearest hit of every ray with `t_min <= t <= t_max`.
     pub fn cast(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
         t_min: f64,
         t_max: f64,
     ) -> Result<RayHits> {
@@ -152,13 +157,13 @@ impl RayQuery {
     /// rendered.
     pub fn cast_rows(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
         width: usize,
         t_min: f64,
         t_max: f64,
     ) -> Result<RayHits> {
-        let n = origins.len();
+        let n = origins.count();
         let tiles = match &self.target {
             Target::Mesh { bvh, .. } => {
                 width > 0
@@ -176,14 +181,15 @@ impl RayQuery {
     /// packets (for a mesh and the default interval only).
     fn cast_with(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
         t_min: f64,
         t_max: f64,
         rows: Option<usize>,
     ) -> Result<RayHits> {
         check_interval(t_min, t_max)?;
-        let n = origins.len();
+        check_counts(origins, directions)?;
+        let n = origins.count();
         // Each task takes `TASK` rays, or whole bands of packet rows of a grid.
         let task = match rows {
             Some(w) => {
@@ -299,13 +305,14 @@ impl RayQuery {
     /// Whether each ray hits anything with `t_min <= t <= t_max` (stops at the first hit).
     pub fn occluded(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
         t_min: f64,
         t_max: f64,
     ) -> Result<Vec<bool>> {
         check_interval(t_min, t_max)?;
-        let mut out = vec![false; origins.len()];
+        check_counts(origins, directions)?;
+        let mut out = vec![false; origins.count()];
         self.in_chunks(
             origins,
             directions,
@@ -326,10 +333,11 @@ impl RayQuery {
     /// How many triangles each ray hits at `t > 0`.
     pub fn count_intersections(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
     ) -> Result<Vec<u32>> {
-        let mut out = vec![0; origins.len()];
+        check_counts(origins, directions)?;
+        let mut out = vec![0; origins.count()];
         self.in_chunks(
             origins,
             directions,
@@ -350,21 +358,14 @@ impl RayQuery {
     /// ray.
     fn in_chunks<O: Send>(
         &self,
-        origins: &[[f64; 3]],
-        directions: &[[f64; 3]],
+        origins: &(impl Rows + ?Sized),
+        directions: &(impl Rows + ?Sized),
         task: usize,
         outs: impl IndexedParallelIterator<Item = O>,
         f: impl Fn(&LocalRays, O) + Sync + Send,
     ) -> Result<()> {
-        if origins.len() != directions.len() {
-            return Err(Error::arg(format!(
-                "origins and directions must have the same length, got {} and {}",
-                origins.len(),
-                directions.len()
-            )));
-        }
         let frame = *self.frame();
-        let n = origins.len();
+        let n = origins.count();
         // The first bad ray (lowest index; at one index a bad origin, then a bad direction,
         // then a zero one), found by the tasks as they map their rays.
         let bad = outs
@@ -375,7 +376,9 @@ impl RayQuery {
                     local.rays.clear();
                     local.scale.clear();
                     for i in k * task..(k * task + task).min(n) {
-                        let (o, d) = (origins[i], directions[i]);
+                        origins.prefetch(i + ROWS_AHEAD);
+                        directions.prefetch(i + ROWS_AHEAD);
+                        let (o, d) = (origins.row(i), directions.row(i));
                         if !o.iter().all(|c| c.is_finite()) {
                             return Some((i, BadRay::Origin));
                         }
@@ -398,18 +401,18 @@ impl RayQuery {
             .min();
         match bad {
             None => Ok(()),
-            Some((i, BadRay::Origin)) => Err(not_finite("origins", i, origins[i])),
-            Some((i, BadRay::Direction)) => Err(not_finite("directions", i, directions[i])),
-            Some((i, BadRay::Zero)) => Err(zero_direction(i, directions[i])),
+            Some((i, BadRay::Origin)) => Err(not_finite("origins", i, origins.row(i))),
+            Some((i, BadRay::Direction)) => Err(not_finite("directions", i, directions.row(i))),
+            Some((i, BadRay::Zero)) => Err(zero_direction(i, directions.row(i))),
         }
     }
 
     /// Whether each point is inside the mesh (see the module docs).
-    pub fn contains(&self, points: &[[f64; 3]]) -> Result<Vec<bool>> {
+    pub fn contains(&self, points: &(impl Rows + ?Sized)) -> Result<Vec<bool>> {
         check_finite("points", points)?;
-        let mut votes = vec![0u8; points.len()];
+        let mut votes = vec![0u8; points.count()];
         for d in CONTAINS_DIRECTIONS {
-            let dirs = vec![d; points.len()];
+            let dirs = Repeated(d, points.count());
             let counts = self.count_intersections(points, &dirs)?;
             for (v, c) in votes.iter_mut().zip(counts) {
                 *v += (c % 2) as u8;
@@ -418,6 +421,9 @@ impl RayQuery {
         Ok(votes.into_iter().map(|v| v >= 2).collect())
     }
 }
+
+/// Input rows this many rows ahead are prefetched as the rays are mapped.
+const ROWS_AHEAD: usize = 32;
 
 /// Hits this many rays ahead have their leaf record and normal prefetched.
 const PREFETCH_AHEAD: usize = 8;
@@ -506,49 +512,53 @@ const CONTAINS_DIRECTIONS: [[f64; 3]; 3] = [
     [0.2672612419124244, -0.8017837257372732, 0.5345224838248488],
 ];
 
-/// `o + t d` in `frame`, rounded once to f32; `None` for a zero direction.
+/// `o + t d` in `frame`, rounded once to f32; `None` for a zero direction. Inlined into the
+/// loop that reads the rows: called, its arguments went through the stack, and loading them
+/// back as wider words than they were stored stalled every ray.
+#[inline(always)]
 fn local_ray(frame: &Frame, o: [f64; 3], d: [f64; 3]) -> Option<(Ray, f64)> {
-    let d = DVec3::from_array(d);
-    let len = d.length();
-    if len == 0.0 {
+    // A power-of-two scale bringing the direction's largest component into [1, 2): exact
+    // (the f32 direction and the hit's `t` scale exactly with it, so any power gives the same
+    // world `t`; the range only keeps the f32 direction well inside f32), and found with
+    // neither a square root nor a dot product (which underflows for tiny directions): it is
+    // minus the exponent of the largest component.
+    let max = |a: f64, b: f64| if a > b { a } else { b };
+    let m = max(max(d[0].abs(), d[1].abs()), d[2].abs());
+    if m == 0.0 {
         return None;
     }
-    // Power-of-two scale bringing the direction's length into [1, 2): exact, and the identity
-    // for a camera's rays. The length scales exactly with the direction (away from under- and
-    // overflow), so minus the exponent of the length is that power, and the scaled length
-    // need not be computed again; only huge or tiny directions correct the guess in loops.
-    // (Any power would be exact: the range only keeps the f32 direction well inside f32.)
-    let e = ((len.to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let (dl, j) = if (-900..900).contains(&e) {
+    let d = DVec3::from_array(d);
+    let e = ((m.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    let (dl, j) = if (-1000..1000).contains(&e) {
         (d * pow2(-e), -e)
     } else {
-        let mut j = -(len.log2().floor() as i32);
-        let mut dl = d * pow2(j);
-        let mut l = dl.length();
-        while l >= 2.0 {
-            dl = dl * 0.5;
-            j -= 1;
-            l = dl.length();
-        }
-        while l < 1.0 {
-            dl = dl * 2.0;
-            j += 1;
-            l = dl.length();
-        }
-        (dl, j)
+        scaled_far(d, m)
     };
-    let dir = dl.as_f32();
-    if dir.x == 0.0 && dir.y == 0.0 && dir.z == 0.0 {
-        return None;
-    }
     Some((
         Ray {
             origin: frame.to_local(DVec3::from_array(o)).as_f32(),
-            dir,
+            dir: dl.as_f32(),
         },
         // o + t d = o + t' (d 2^j) in world units; local t'' = t' / 2^e.
         pow2(frame.exponent + j),
     ))
+}
+
+/// [`local_ray`]'s scaled direction and power for a direction whose largest component `m` is
+/// subnormal or huge: the power found by halving or doubling, applied in two factors that are
+/// each a normal power of two (exact for a subnormal largest component).
+#[cold]
+fn scaled_far(d: DVec3, m: f64) -> (DVec3, i32) {
+    let (mut s, mut j) = (m, 0);
+    while s >= 2.0 {
+        s *= 0.5;
+        j -= 1;
+    }
+    while s < 1.0 {
+        s *= 2.0;
+        j += 1;
+    }
+    (d * pow2(j / 2) * pow2(j - j / 2), j)
 }
 
 /// The interval `[t_min, t_max]` in each ray's local units as f32, exactly: for an f32 `t`,
@@ -614,10 +624,33 @@ fn check_interval(t_min: f64, t_max: f64) -> Result<()> {
     Ok(())
 }
 
-fn check_finite(what: &str, v: &[[f64; 3]]) -> Result<()> {
-    match v.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        Some(i) => Err(not_finite(what, i, v[i])),
+fn check_finite(what: &str, v: &(impl Rows + ?Sized)) -> Result<()> {
+    match (0..v.count()).find(|&i| !v.row(i).iter().all(|c| c.is_finite())) {
+        Some(i) => Err(not_finite(what, i, v.row(i))),
         None => Ok(()),
+    }
+}
+
+fn check_counts(origins: &(impl Rows + ?Sized), directions: &(impl Rows + ?Sized)) -> Result<()> {
+    if origins.count() != directions.count() {
+        return Err(Error::arg(format!(
+            "origins and directions must have the same length, got {} and {}",
+            origins.count(),
+            directions.count()
+        )));
+    }
+    Ok(())
+}
+
+/// One row, `.1` times (the direction of [`RayQuery::contains`]'s rays).
+struct Repeated([f64; 3], usize);
+
+impl Rows for Repeated {
+    fn count(&self) -> usize {
+        self.1
+    }
+    fn row(&self, _: usize) -> [f64; 3] {
+        self.0
     }
 }
 
@@ -766,6 +799,35 @@ mod tests {
             hits += (all.triangle[i] >= 0) as usize;
         }
         assert!(hits > n / 70, "{hits} hits");
+    }
+
+    /// A direction of any magnitude, subnormal to near `f64::MAX`, hits what the unit one hits,
+    /// at `t` in units of its length (while that fits in f32).
+    #[test]
+    fn directions_of_any_magnitude_hit_alike() {
+        let q = RayQuery::new(Arc::new(unit_cube()));
+        let o = [[0.1, 0.2, -3.0]];
+        let unit = q.cast(&o, &[[0.0, 0.0, 1.0]], 0.0, f64::INFINITY).unwrap();
+        assert!(unit.triangle[0] >= 0);
+        for s in [
+            1e-310, 1e-300, 1e-30, 1e-3, 0.75, 1.0, 7.5, 1e30, 1e300, 1.7e308,
+        ] {
+            let d = [[0.0, 0.0, s]];
+            let h = q.cast(&o, &d, 0.0, f64::INFINITY).unwrap();
+            assert_eq!(h.triangle, unit.triangle, "scale {s}");
+            assert_eq!(h.uv, unit.uv, "scale {s}");
+            let want = unit.t[0] as f64 / s;
+            if want < f32::MAX as f64 && want > f32::MIN_POSITIVE as f64 {
+                assert!(
+                    (h.t[0] as f64 / want - 1.0).abs() < 1e-6,
+                    "scale {s}: {}",
+                    h.t[0]
+                );
+            }
+            let tilted = [[s * 1e-3, -s * 2e-3, s]];
+            let h = q.cast(&o, &tilted, 0.0, f64::INFINITY).unwrap();
+            assert!(h.triangle[0] >= 0, "scale {s}");
+        }
     }
 
     #[test]
