@@ -8,7 +8,7 @@
 //!
 //! With `--camera SIZE`, the `front` view's SIZE² rays (a grid, as `Camera::rays` gives them)
 //! instead: the view rendered by `bvh`, the grid through the packet traversal alone
-//! (`Bvh::nearest_tiles`), and `RayQuery::cast_rows` (the traversal and everything around it).
+//! (`Bvh::nearest_tiles_uv`), and `RayQuery::cast_rows` (the traversal and everything around it).
 //!
 //! Rays as `benches/cast_rays.py` makes them: origins uniform on a sphere of twice the bounding
 //! radius, targets uniform in the bounding box.
@@ -221,7 +221,8 @@ fn camera_grid(path: &str, mesh: Arc<Mesh>, size: u32) {
         let mut image = None;
         let t_render = best_of(&mut || image = Some(scene.render(&camera, &opts).expect("render")));
         let mut hits = vec![Hit::NONE; n];
-        let t_tiles = best_of(&mut || bvh.nearest_tiles(&rays, w, &mut hits));
+        let (mut at, mut uv) = (vec![0u32; n], vec![[0.0f32; 2]; n]);
+        let t_tiles = best_of(&mut || bvh.nearest_tiles_uv(&rays, w, &mut hits, &mut at, &mut uv));
         let mut cast = None;
         let t_cast = best_of(&mut || {
             cast = Some(
@@ -243,7 +244,7 @@ fn camera_grid(path: &str, mesh: Arc<Mesh>, size: u32) {
         );
         for (what, t) in [
             ("render (bvh)", t_render),
-            ("nearest_tiles", t_tiles),
+            ("nearest_tiles_uv", t_tiles),
             ("cast_rows", t_cast),
         ] {
             println!("  {what:14} {:6.1} ({:.3} ms)", t * 1e9 / n as f64, t * 1e3);

@@ -56,9 +56,6 @@ pub struct RayQuery {
     /// one read per hit instead of the mesh's triangle and three of its vertices, cache misses
     /// on a big mesh.
     leaf_normals: OnceLock<Vec<[f32; 3]>>,
-    /// For a mesh, each triangle's position among the leaf records, made on the first cast of
-    /// rows in packets (whose hits name triangles, not leaf records).
-    leaf_positions: OnceLock<Vec<u32>>,
 }
 
 enum Target {
@@ -117,7 +114,6 @@ impl RayQuery {
         RayQuery {
             target: Target::Mesh { mesh, bvh },
             leaf_normals: OnceLock::new(),
-            leaf_positions: OnceLock::new(),
         }
     }
 
@@ -126,7 +122,6 @@ impl RayQuery {
         RayQuery {
             target: Target::Shared(scene),
             leaf_normals: OnceLock::new(),
-            leaf_positions: OnceLock::new(),
         }
     }
 
@@ -207,15 +202,9 @@ impl RayQuery {
         };
         // Made before the parallel tasks, never inside one (whose thread could meet the
         // initialisation again while it waits for its own parallel work).
-        let (normals, positions): (&[[f32; 3]], &[u32]) = match &self.target {
-            Target::Mesh { mesh, bvh } => (
-                self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
-                match rows {
-                    Some(_) => self.leaf_positions.get_or_init(|| leaf_positions(bvh)),
-                    None => &[],
-                },
-            ),
-            Target::Shared(_) => (&[], &[]),
+        let normals: &[[f32; 3]] = match &self.target {
+            Target::Mesh { mesh, bvh } => self.leaf_normals.get_or_init(|| leaf_normals(mesh, bvh)),
+            Target::Shared(_) => &[],
         };
         let chunks = out.t.spare_capacity_mut()[..n]
             .par_chunks_mut(task)
@@ -234,16 +223,10 @@ impl RayQuery {
                 let mut hits = vec![Hit::NONE; rays.len()];
                 let mut at = vec![u32::MAX; rays.len()];
                 let mut bary = vec![[0.0f32; 2]; rays.len()];
-                // A mesh's hits have their leaf record (`at`) and normal; single rays also
-                // their barycentrics.
+                // A mesh's hits have their leaf record (`at`), barycentrics and normal.
                 match (&self.target, rows) {
                     (Target::Mesh { bvh, .. }, Some(w)) => {
-                        bvh.nearest_tiles(rays, w, &mut hits);
-                        for (a, h) in at.iter_mut().zip(&hits) {
-                            if h.is_hit() {
-                                *a = positions[h.triangle as usize];
-                            }
-                        }
+                        bvh.nearest_tiles_uv(rays, w, &mut hits, &mut at, &mut bary)
                     }
                     (Target::Mesh { bvh, .. }, None) => {
                         bvh.nearest_single_uv(rays, bounds, &mut hits, &mut at, &mut bary)
@@ -251,30 +234,15 @@ impl RayQuery {
                     (Target::Shared(scene), _) => scene.nearest_single(rays, bounds, &mut hits),
                 }
                 for (i, h) in hits.iter().enumerate() {
-                    if let Target::Mesh { bvh, .. } = &self.target {
-                        // The normals (and, for packets, leaf records) of hits a few rays ahead.
-                        if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
-                            prefetch(normals.as_ptr().wrapping_add(a as usize));
-                            if rows.is_some() {
-                                prefetch(bvh.tris.as_ptr().wrapping_add(a as usize));
-                            }
-                        }
+                    // The normals of hits a few rays ahead.
+                    if let Some(&a) = at.get(i + PREFETCH_AHEAD).filter(|&&a| a != u32::MAX) {
+                        prefetch(normals.as_ptr().wrapping_add(a as usize));
                     }
                     let world_t = (h.t as f64 * local.scale[i]) as f32;
                     let (ti, idi, uvi, ni) = match &self.target {
                         _ if !h.is_hit() => (f32::INFINITY, -1, [0.0; 2], [0.0; 3]),
-                        Target::Mesh { bvh, .. } => {
-                            let a = at[i] as usize;
-                            let b = match rows {
-                                None => bary[i],
-                                Some(_) => {
-                                    let c = bvh.tris[a].corners();
-                                    PreparedRay::new(&rays[i])
-                                        .barycentrics(c[0], c[1], c[2])
-                                        .unwrap_or_default()
-                                }
-                            };
-                            (world_t, h.triangle as i32, b, normals[a])
+                        Target::Mesh { .. } => {
+                            (world_t, h.triangle as i32, bary[i], normals[at[i] as usize])
                         }
                         Target::Shared(scene) => {
                             let (c, world) = scene.triangle(h.triangle);
@@ -438,15 +406,6 @@ fn leaf_world_corners(mesh: &Mesh, t: &LeafTri) -> ([Vec3; 3], [DVec3; 3]) {
         mesh.world_corners(t.index as usize)
     };
     (c, world)
-}
-
-/// Each triangle's position among the leaf records of `bvh` (see `RayQuery::leaf_positions`).
-fn leaf_positions(bvh: &Bvh) -> Vec<u32> {
-    let mut at = vec![0u32; bvh.tris.len()];
-    for (k, t) in bvh.tris.iter().enumerate() {
-        at[t.index as usize] = k as u32;
-    }
-    at
 }
 
 /// The unit normal of each leaf record of `bvh` (see `RayQuery::leaf_normals`).
@@ -760,6 +719,21 @@ mod tests {
             let near = q.cast_rows(&o, &d, 37, 0.0, 1e3).unwrap();
             assert_eq!(bits(&near), bits(&q.cast(&o, &d, 0.0, 1e3).unwrap()));
         }
+        // Rays through the diagonals splitting a cube's faces, where an edge function is zero
+        // and the f64 fallback decides the hit: the packets' barycentrics are then the shared
+        // test's too.
+        let q = RayQuery::new(Arc::new(unit_cube()));
+        let k = |i: usize| (i as f64 + 0.5) / 16.0 - 0.5;
+        let o: Vec<[f64; 3]> = (0..256).map(|i| [k(i % 16), k(i / 16), -3.0]).collect();
+        let d = vec![[0.0, 0.0, 1.0]; 256];
+        let single = q.cast(&o, &d, 0.0, f64::INFINITY).unwrap();
+        let rows = q.cast_rows(&o, &d, 16, 0.0, f64::INFINITY).unwrap();
+        assert_eq!(rows, single);
+        assert!(single.triangle.iter().all(|&i| i >= 0));
+        let diagonal = (0..256).filter(|&i| i % 16 == i / 16 || i % 16 == 15 - i / 16);
+        assert!(diagonal
+            .map(|i| single.uv[i])
+            .any(|[u, v]| u == 0.0 || v == 0.0 || u + v == 1.0));
     }
 
     /// Many rays at once (walked several at a time per thread) give each ray the answer it

@@ -389,15 +389,19 @@ impl Packet {
 
     /// The watertight test of `PreparedRay::intersect` for every lane against one triangle
     /// (`p[3 * corner + axis]`), the same operations in the same order, as `nearest_soa` does
-    /// for one ray and many triangles. Returns per lane `t` (`+inf` where it misses) and the
-    /// mask of lanes where an edge function rounded to zero: those need the f64 fallback, so
-    /// the caller redoes them with [`Packet::exact`]. Needs [`Packet::frame`].
+    /// for one ray and many triangles. Returns per lane `t` (`+inf` where it misses), the edge
+    /// functions `v`, `w` and their sum with `u`, `det` (a hit's barycentrics are
+    /// `[v / det, w / det]`, as [`PreparedRay::barycentrics`] computes them), and the mask of
+    /// lanes where an edge function rounded to zero: those need the f64 fallback, so the
+    /// caller redoes them with [`Packet::exact`]. `v`, `w` and `det` are zero unless `VWD`
+    /// (a renderer needs none, and LLVM left their dead stores in the lane loop). Needs
+    /// [`Packet::frame`].
     #[inline(always)]
-    pub fn triangle(&self, p: &[f32; 9]) -> (F, u32) {
+    pub fn triangle_vwd<const VWD: bool>(&self, p: &[f32; 9]) -> (F, [F; 3], u32) {
         debug_assert!(self.framed);
         match self.uniform {
-            Some(k) => self.triangle_with(|_, c, w| p[3 * c + k[w]]),
-            None => self.triangle_with(|l, c, w| {
+            Some(k) => self.triangle_with::<VWD>(|_, c, w| p[3 * c + k[w]]),
+            None => self.triangle_with::<VWD>(|l, c, w| {
                 let k = self.k[w][l];
                 let q = &p[3 * c..3 * c + 3];
                 if k == 0 {
@@ -413,8 +417,12 @@ impl Packet {
 
     /// `pick(lane, corner, w)`: coordinate `k[w]` of the corner, for the lane's permutation.
     #[inline(always)]
-    fn triangle_with(&self, pick: impl Fn(usize, usize, usize) -> f32) -> (F, u32) {
+    fn triangle_with<const VWD: bool>(
+        &self,
+        pick: impl Fn(usize, usize, usize) -> f32,
+    ) -> (F, [F; 3], u32) {
         let mut t_out = [f32::INFINITY; LANES];
+        let mut vwd = [[0.0f32; LANES]; 3];
         let mut zero = 0u32;
         let [okx, oky, okz] = &self.ok;
         let [sx, sy, sz] = &self.s;
@@ -436,6 +444,9 @@ impl Packet {
             zero |= (z as u32) << l;
             let mixed = ((u < 0.0) | (v < 0.0) | (w < 0.0)) & ((u > 0.0) | (v > 0.0) | (w > 0.0));
             let det = u + v + w;
+            if VWD {
+                [vwd[0][l], vwd[1][l], vwd[2][l]] = [v, w, det];
+            }
             let t = ((u * az + v * bz + w * cz) * sz[l]) / det;
             // The shared test also asks `det != 0` and `t < inf`; both are implied here: a
             // zero `det` makes `t` infinite or NaN, and an infinite `t` is the miss value.
@@ -444,7 +455,7 @@ impl Packet {
             let ok = !mixed & (t > 0.0);
             t_out[l] = if ok { t } else { f32::INFINITY };
         }
-        (t_out, zero)
+        (t_out, vwd, zero)
     }
 
     /// Lane `l` against one triangle with the shared scalar test itself (f64 fallback
@@ -497,14 +508,20 @@ mod tests {
                 for (ci, v) in c.iter().enumerate() {
                     p[3 * ci..3 * ci + 3].copy_from_slice(&v.to_array());
                 }
-                let (t, zero) = pk.triangle(&p);
+                let (t, [v, w, det], zero) = pk.triangle_vwd::<true>(&p);
                 for (l, ray) in rays.iter().enumerate() {
-                    let expect = PreparedRay::new(ray).intersect(c[0], c[1], c[2]);
+                    let pr = PreparedRay::new(ray);
+                    let expect = pr.intersect(c[0], c[1], c[2]);
                     if zero & (1 << l) != 0 {
                         assert_eq!(pk.exact(l, &p), expect);
                     } else {
                         let got = (t[l] < f32::INFINITY).then_some(t[l]);
                         assert_eq!(got.map(f32::to_bits), expect.map(f32::to_bits));
+                        if got.is_some() {
+                            let uv = [v[l] / det[l], w[l] / det[l]];
+                            let want = pr.barycentrics(c[0], c[1], c[2]).unwrap();
+                            assert_eq!(uv.map(f32::to_bits), want.map(f32::to_bits));
+                        }
                     }
                 }
             }

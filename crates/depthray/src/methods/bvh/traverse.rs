@@ -26,7 +26,7 @@
 //! - the triangle test on the half of the packet holding the leaf's rays (8 lanes), where the
 //!   other half has none: LLVM unrolls the 8-lane loop and vectorises it in pieces, with
 //!   inserts and extracts, where the 16-lane loop is loop-vectorised;
-//! - a scalar test ([`Packet::triangle`]'s operations on one lane) for leaves entered by one
+//! - a scalar test ([`Packet::triangle_vwd`]'s operations on one lane) for leaves entered by one
 //!   ray: better on the Dragon, worse on the Bunny;
 //! - the best hits kept in registers through a leaf (selects instead of masked stores): more
 //!   instructions, no faster.
@@ -50,7 +50,7 @@ use super::packet::{lanes_max, Packet, ALL_LANES, BOX_SLACK, F, LANES, PACKET_H,
 use super::wide::{leaf_of, Bvh, WideNode, WIDTH};
 use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
-use crate::intersect::Hit;
+use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
 use crate::methods::interface::{depth_value, Counters, RenderOptions, Rendered, Renderer};
 use crate::simd::prefetch;
@@ -91,6 +91,23 @@ struct Best {
     id: [u32; LANES],
 }
 
+/// What a packet's trace also keeps of each lane's nearest hit when asked for barycentrics:
+/// its leaf record (`u32::MAX`: none) and edge functions `v`, `w` and `det` (see
+/// [`Packet::triangle_vwd`]; `det` is NaN where the f64 fallback decided the hit).
+struct HitVwd {
+    at: [u32; LANES],
+    vwd: [F; 3],
+}
+
+impl HitVwd {
+    fn none() -> HitVwd {
+        HitVwd {
+            at: [u32::MAX; LANES],
+            vwd: [[0.0; LANES]; 3],
+        }
+    }
+}
+
 /// Traces one packet. With `STATS`, counts in `c`: `nodes_visited` adds, for every inner node
 /// tested and every leaf entered, the rays of the packet still active there (those whose own
 /// slab test passed the node's box); `ray_triangle_tests` adds those rays for each triangle
@@ -111,12 +128,15 @@ struct Best {
 /// - no per-ray test at all: nodes per ray at Dragon 256² (30 triangles per pixel) go from 6.5
 ///   to 59 and triangles from 2.0 to 97, 1.7 times the work, because the packet's frustum
 ///   overlaps many leaves that none of its rays enters.
+/// With `UV`, each lane's nearest hit also updates `extra` (which starts as
+/// [`HitVwd::none`]); without, `extra` is never touched.
 #[inline(always)]
-fn trace_packet<const STATS: bool>(
+fn trace_packet<const STATS: bool, const UV: bool>(
     bvh: &Bvh,
     pk: &mut Packet,
     stack: &mut Vec<Entry>,
     c: &mut Counters,
+    extra: &mut HitVwd,
 ) -> Best {
     let mut best = Best {
         t: [f32::INFINITY; LANES],
@@ -149,11 +169,12 @@ fn trace_packet<const STATS: bool>(
         if let Some((first, count)) = leaf_of(e.code) {
             pk.frame();
             let mask = e.mask;
-            for tri in &bvh.tris[first..first + count] {
+            for (k, tri) in bvh.tris[first..first + count].iter().enumerate() {
+                let pos = (first + k) as u32;
                 if STATS {
                     c.ray_triangle_tests += mask.count_ones() as u64;
                 }
-                let (t, zero) = pk.triangle(&tri.p);
+                let (t, vwd, zero) = pk.triangle_vwd::<UV>(&tri.p);
                 let id = tri.index;
                 let take = mask & !zero;
                 for l in 0..LANES {
@@ -164,6 +185,12 @@ fn trace_packet<const STATS: bool>(
                     if better {
                         best.t[l] = t[l];
                         best.id[l] = id;
+                        if UV {
+                            extra.at[l] = pos;
+                            for k in 0..3 {
+                                extra.vwd[k][l] = vwd[k][l];
+                            }
+                        }
                     }
                     if STATS {
                         c.depth_updates += better as u64;
@@ -178,8 +205,13 @@ fn trace_packet<const STATS: bool>(
                             t: best.t[l],
                             triangle: best.id[l],
                         };
-                        if h.update(t, id) && STATS {
+                        let updated = h.update(t, id);
+                        if updated && STATS {
                             c.depth_updates += 1;
+                        }
+                        if updated && UV {
+                            extra.at[l] = pos;
+                            extra.vwd[2][l] = f32::NAN;
                         }
                         best.t[l] = h.t;
                         best.id[l] = h.triangle;
@@ -264,6 +296,7 @@ fn trace_band<const STATS: bool>(
     let stride = opts.row_stride.max(1);
     let mut stack = Vec::with_capacity(256);
     let mut pk = Packet::empty();
+    let mut unused = HitVwd::none();
     // Interior packets (all 16 pixels inside the image, every row traced) skip the per-lane
     // bounds checks.
     let rows_full = v0 + PACKET_H <= h && stride == 1;
@@ -293,7 +326,7 @@ fn trace_band<const STATS: bool>(
             continue;
         }
         pk.load(active, grid.common_origin());
-        let best = trace_packet::<STATS>(bvh, &mut pk, &mut stack, &mut c);
+        let best = trace_packet::<STATS, false>(bvh, &mut pk, &mut stack, &mut c, &mut unused);
         if STATS {
             c.rays += active.count_ones() as u64;
         }
@@ -447,13 +480,14 @@ impl Renderer for BvhMethod {
 crate::simd_dispatch! {
     fn rays_dispatch(bvh: &Bvh, rays: &[Ray], out: &mut Vec<Hit>) -> () {
         let mut stack = Vec::with_capacity(256);
+        let mut unused = HitVwd::none();
         let mut c = Counters::default();
         for chunk in rays.chunks(LANES) {
             let mut lanes = [chunk[0]; LANES];
             lanes[..chunk.len()].copy_from_slice(chunk);
             let active = u32::MAX >> (32 - chunk.len());
             let mut pk = Packet::from_rays(&lanes, active);
-            let best = trace_packet::<false>(bvh, &mut pk, &mut stack, &mut c);
+            let best = trace_packet::<false, false>(bvh, &mut pk, &mut stack, &mut c, &mut unused);
             out.extend((0..chunk.len()).map(|l| Hit {
                 t: best.t[l],
                 triangle: best.id[l],
@@ -463,7 +497,14 @@ crate::simd_dispatch! {
 }
 
 crate::simd_dispatch! {
-    fn tiles_dispatch(bvh: &Bvh, rays: &[Ray], width: usize, out: &mut [Hit]) -> () {
+    fn tiles_dispatch(
+        bvh: &Bvh,
+        rays: &[Ray],
+        width: usize,
+        out: &mut [Hit],
+        at: &mut [u32],
+        uv: &mut [[f32; 2]]
+    ) -> () {
         const W: usize = PACKET_W as usize;
         const H: usize = PACKET_H as usize;
         let mut stack = Vec::with_capacity(256);
@@ -481,14 +522,30 @@ crate::simd_dispatch! {
                     }
                 }
                 pk.load(active, false);
-                let best = trace_packet::<false>(bvh, &mut pk, &mut stack, &mut c);
+                let mut extra = HitVwd::none();
+                let best = trace_packet::<false, true>(bvh, &mut pk, &mut stack, &mut c, &mut extra);
                 for l in 0..LANES {
-                    if active & (1 << l) != 0 {
-                        out[(v0 + l / W) * width + u0 + l % W] = Hit {
-                            t: best.t[l],
-                            triangle: best.id[l],
-                        };
+                    if active & (1 << l) == 0 {
+                        continue;
                     }
+                    let i = (v0 + l / W) * width + u0 + l % W;
+                    out[i] = Hit {
+                        t: best.t[l],
+                        triangle: best.id[l],
+                    };
+                    at[i] = extra.at[l];
+                    if extra.at[l] == u32::MAX {
+                        continue;
+                    }
+                    let [v, w, det] = [0, 1, 2].map(|k| extra.vwd[k][l]);
+                    uv[i] = if det.is_nan() {
+                        let c = bvh.tris[extra.at[l] as usize].corners();
+                        PreparedRay::new(&rays[i])
+                            .barycentrics(c[0], c[1], c[2])
+                            .unwrap_or_default()
+                    } else {
+                        [v / det, w / det]
+                    };
                 }
             }
         }
@@ -499,13 +556,24 @@ impl Bvh {
     /// The nearest hit of each ray of a grid (`rays`: rows of `width` rays, as a camera's
     /// pixels), traced in packets of 4x4 neighbours as a view is: the same hits as
     /// [`Bvh::nearest_single`] (the shared test and tie rule), faster where neighbours are
-    /// coherent (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]).
-    pub fn nearest_tiles(&self, rays: &[Ray], width: usize, out: &mut [Hit]) {
-        assert!(width > 0 && rays.len() % width == 0 && out.len() == rays.len());
+    /// coherent (see [`TRIANGLES_PER_PIXEL_FOR_SINGLE_RAYS`]). As [`Bvh::nearest_single_uv`],
+    /// each hit's leaf record in `at` (`u32::MAX` for a miss) and its barycentrics in `uv`
+    /// (those of [`PreparedRay::barycentrics`] bit for bit; misses leave their entry as it was).
+    pub fn nearest_tiles_uv(
+        &self,
+        rays: &[Ray],
+        width: usize,
+        out: &mut [Hit],
+        at: &mut [u32],
+        uv: &mut [[f32; 2]],
+    ) {
+        let n = rays.len();
+        assert!(width > 0 && n % width == 0 && out.len() == n && at.len() == n && uv.len() == n);
         if self.nodes.is_empty() {
             out.fill(Hit::NONE);
+            at.fill(u32::MAX);
         } else {
-            tiles_dispatch(self, rays, width, out)
+            tiles_dispatch(self, rays, width, out, at, uv)
         }
     }
 
