@@ -128,6 +128,7 @@ impl HitVwd {
 /// - no per-ray test at all: nodes per ray at Dragon 256² (30 triangles per pixel) go from 6.5
 ///   to 59 and triangles from 2.0 to 97, 1.7 times the work, because the packet's frustum
 ///   overlaps many leaves that none of its rays enters.
+///
 /// With `UV`, each lane's nearest hit also updates `extra` (which starts as
 /// [`HitVwd::none`]); without, `extra` is never touched.
 #[inline(always)]
