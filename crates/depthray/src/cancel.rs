@@ -79,6 +79,15 @@ impl Watch {
     pub(crate) fn stop(&self) -> bool {
         self.0.as_ref().is_some_and(Cancel::is_cancelled)
     }
+
+    /// Runs `f` with this token as the current thread's (see [`with_token`]): work moved to
+    /// another thread stays cancellable.
+    pub(crate) fn install<R>(&self, f: impl FnOnce() -> R) -> R {
+        match &self.0 {
+            Some(token) => with_token(token, f),
+            None => f(),
+        }
+    }
 }
 
 /// How often [`run_polling`]'s callers poll: Ctrl-C stops a render within about this, plus

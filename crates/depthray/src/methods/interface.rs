@@ -68,6 +68,46 @@ pub trait Renderer: Send + Sync {
     }
 }
 
+/// [`Renderer::render_many`] with the views side by side: one loop per thread of the current
+/// pool, each rendering the next view not yet taken (every view still parallel inside), for
+/// a method whose single view has too few tasks to keep every thread busy. At most one view
+/// per thread is in flight, so at most that many per-view buffers are held. Images and order
+/// are those of rendering the views one after the other.
+pub(crate) fn render_side_by_side(
+    r: &(impl Renderer + ?Sized),
+    cameras: &[Camera],
+    opts: &RenderOptions,
+) -> Vec<Rendered> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let n = cameras.len();
+    let loops = rayon::current_num_threads().min(n);
+    if loops <= 1 {
+        return cameras.iter().map(|c| r.render(c, opts)).collect();
+    }
+    let watch = crate::cancel::Watch::current();
+    let next = AtomicUsize::new(0);
+    let done = std::sync::Mutex::new(Vec::with_capacity(n));
+    rayon::scope(|s| {
+        for _ in 0..loops {
+            s.spawn(|_| {
+                watch.install(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= n {
+                        break;
+                    }
+                    let out = r.render(&cameras[i], opts);
+                    done.lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((i, out));
+                })
+            });
+        }
+    });
+    let mut done = done.into_inner().unwrap_or_else(|e| e.into_inner());
+    done.sort_unstable_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, out)| out).collect()
+}
+
 /// Per-pixel counters a method bumps when statistics are on.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Counters {

@@ -23,7 +23,7 @@ use crate::camera::Camera;
 use crate::image::DepthImage;
 use crate::mesh::{BoundingSphere, Mesh};
 use crate::methods::auto::Plan;
-use crate::methods::interface::{RenderOptions, Rendered, Renderer};
+use crate::methods::interface::{render_side_by_side, RenderOptions, Rendered, Renderer};
 use crate::stats::Stats;
 
 /// Triangles per setup chunk (a rayon task; each chunk bins its own survivors).
@@ -93,6 +93,13 @@ pub const SHARED_PASS_TRIANGLES_PER_PIXEL: u64 = 32;
 fn shared_pass_applies(pixels: u64, triangles: usize) -> bool {
     triangles as u64 >= SHARED_PASS_TRIANGLES_PER_PIXEL * pixels
 }
+
+/// Meshes with fewer triangles render the views of [`Renderer::render_many`] that take no
+/// shared pass side by side ([`render_side_by_side`]): a view's setup has at most 16 chunks
+/// of [`TRI_CHUNK`] triangles, too few to share evenly among threads, and its buffers are a
+/// few MB, so one per thread costs little. Bigger meshes give every thread work within a
+/// view, and their buffers (tens of MB for the Dragon) are not worth doubling.
+const SIDE_BY_SIDE_TRIANGLES: usize = 16 * TRI_CHUNK;
 
 /// Views that amortize the cluster order: it and its boxes cost about what a few large views
 /// save, so fewer views render faster without it (`examples/job_time.rs` measures the
@@ -392,7 +399,8 @@ impl Renderer for Raster {
     /// vertex for all its views in one read of the positions, then takes each chunk of
     /// triangles once for all of them — the box test over the views' lanes
     /// ([`view_masks`]) and each view's setup of the blocks that test keeps — and draws the
-    /// views one by one. Other views render one by one. Images bit for bit those of
+    /// views one by one. Other views render one by one, side by side for a small mesh
+    /// ([`SIDE_BY_SIDE_TRIANGLES`]). Images bit for bit those of
     /// [`Renderer::render`].
     fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Vec<Rendered> {
         let stride = opts.row_stride.max(1);
@@ -406,7 +414,11 @@ impl Renderer for Raster {
             || !same_size
             || !shared_pass_applies(pixels, self.mesh.num_triangles())
         {
-            return cameras.iter().map(|c| self.render(c, opts)).collect();
+            return if self.mesh.num_triangles() < SIDE_BY_SIDE_TRIANGLES {
+                render_side_by_side(self, cameras, opts)
+            } else {
+                cameras.iter().map(|c| self.render(c, opts)).collect()
+            };
         }
         cameras
             .chunks(VIEWS)
@@ -853,5 +865,33 @@ mod tests {
             hidden as f64 > 0.75 * tested as f64,
             "{hidden} of {tested} skipped"
         );
+    }
+
+    /// Side by side ([`render_side_by_side`]), views come back in their cameras' order with
+    /// their own images, and a cancelled token reaches the views drawn on other threads.
+    #[test]
+    fn views_side_by_side_keep_their_order_and_their_token() {
+        use crate::cancel::{with_token, Cancel};
+        let mesh = Arc::new(crate::test_util::perturbed_icosphere(3, 1.0, 0.2));
+        let raster = Raster::new(mesh.clone());
+        let cams = crate::test_util::fibonacci_cameras(&mesh, 9, 24);
+        let opts = RenderOptions::default();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let got = pool.install(|| render_side_by_side(&raster, &cams, &opts));
+        assert_eq!(got.len(), cams.len());
+        for (c, out) in cams.iter().zip(&got) {
+            let alone = raster.render(c, &opts);
+            assert!(alone.image.hit_count() > 0);
+            assert_eq!(out.image.depth, alone.image.depth);
+            assert_eq!(out.image.triangle_id, alone.image.triangle_id);
+        }
+        let token = Cancel::new();
+        token.cancel();
+        let stopped =
+            pool.install(|| with_token(&token, || render_side_by_side(&raster, &cams, &opts)));
+        assert!(stopped.iter().all(|r| r.image.hit_count() == 0));
     }
 }
