@@ -52,7 +52,9 @@ use crate::camera::{Camera, Ray, RayGrid};
 use crate::image::{DepthImage, DepthKind};
 use crate::intersect::{Hit, PreparedRay};
 use crate::mesh::Mesh;
-use crate::methods::interface::{depth_value, Counters, RenderOptions, Rendered, Renderer};
+use crate::methods::interface::{
+    depth_value, render_side_by_side, Counters, RenderOptions, Rendered, Renderer,
+};
 use crate::simd::prefetch;
 
 /// The `bvh` method: a [`Bvh`] built once per mesh, traversed per view.
@@ -475,6 +477,12 @@ impl Renderer for BvhMethod {
         let mut stats = counters.into_stats(&image);
         stats.trace_s = start.elapsed().as_secs_f64();
         Rendered { image, stats }
+    }
+
+    /// The views side by side ([`render_side_by_side`]): a view holds no buffers beyond its
+    /// image, and a small one has too few bands or rows to keep every thread busy.
+    fn render_many(&self, cameras: &[Camera], opts: &RenderOptions) -> Vec<Rendered> {
+        render_side_by_side(self, cameras, opts)
     }
 }
 
