@@ -100,7 +100,9 @@ pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 ///
 /// The work starts on a pool worker, not on a thread of its own: a thread started per call,
 /// whose parallel loops then handed their work to the pool and waited to be woken, cost about
-/// a tenth of a millisecond a call, a fifth of a small view.
+/// a tenth of a millisecond a call, a fifth of a small view. Dead end: spinning on the result
+/// for a few tens of microseconds before sleeping made a 1x1 render eight times faster but a
+/// 64² view slower, at one pool thread and at two.
 pub fn run_polling<R: Send, E>(
     interval: Duration,
     mut poll: impl FnMut() -> std::result::Result<(), E>,
