@@ -219,9 +219,10 @@ class Scene:
         self, origins: npt.ArrayLike, directions: npt.ArrayLike, t_min: float = 0.0,
         t_max: float = ...,
     ) -> RayHits:
-        """The nearest hit of each ray; (N, 3) or (..., 3) arrays. An (H, W, 3) grid (as
-        ``Camera.rays()`` gives) is traced in 4x4 packets of neighbours where that is faster:
-        the same answers."""
+        """The nearest hit of each ray; (N, 3) or (..., 3) arrays (float64 and float32 in C
+        order are read in place while the GIL is released: no other thread may write them
+        meanwhile). An (H, W, 3) grid (as ``Camera.rays()`` gives) is traced in 4x4 packets of
+        neighbours where that is faster: the same answers."""
     def occluded(
         self, origins: npt.ArrayLike, directions: npt.ArrayLike, t_max: float = ...,
         t_min: float = 0.0,

@@ -1020,8 +1020,9 @@ impl Scene {
 
     /// The nearest hit of each ray `origin + t * direction` with `t_min <= t <= t_max`
     /// (`t` in units of the direction's length). Origins and directions (N, 3) (any float
-    /// dtype); returns a `RayHits`. Works whatever the scene's method (a BVH is built on the
-    /// first ray query). The GIL is released while tracing.
+    /// dtype; float64 and float32 in C order read in place, see [`Coords`]); returns a
+    /// `RayHits`. Works whatever the scene's method (a BVH is built on the first ray query).
+    /// The GIL is released while tracing.
     #[pyo3(signature = (origins, directions, t_min=0.0, t_max=f64::INFINITY))]
     fn cast_rays(
         &self,
