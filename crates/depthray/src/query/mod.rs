@@ -4,14 +4,15 @@
 //! Conventions:
 //! - a ray is `origin + t * direction` in world units, the direction not normalised; `t` is in
 //!   units of the direction's length (as Open3D's `t_hit`), `inf` for a miss;
+//! - the input rows are read in place ([`Rows`]: slices, or memory a caller lends), each by
+//!   the task that maps it;
 //! - the ray is mapped into the mesh's [`crate::frame::Frame`] in f64 (origin centred and
 //!   scaled, direction scaled by a power of two so that its largest component is in `[1, 2)`:
-//!   exact) and rounded
-//!   once to f32, then traced through the BVH with the shared watertight test and tie rule
-//!   ([`crate::intersect`]): one ray at a time (eight interleaved per thread), or, for a grid
-//!   of rays on a mesh coarse against it ([`RayQuery::cast_rows`]), in 4x4 packets of
-//!   neighbours as a view is rendered. Either way a camera's rays give the camera's image bit
-//!   for bit, and every ray gives the hit of a loop over every triangle;
+//!   exact) and rounded once to f32, then traced through the BVH with the shared watertight
+//!   test and tie rule ([`crate::intersect`]): one ray at a time (eight interleaved per
+//!   thread), or, for a grid of rays on a mesh coarse against it ([`RayQuery::cast_rows`]), in
+//!   4x4 packets of neighbours as a view is rendered. Either way a camera's rays give the
+//!   camera's image bit for bit, and every ray gives the hit of a loop over every triangle;
 //! - a hit needs `t_min <= t <= t_max` (and `t > 0`);
 //! - `uv` are the hit's barycentrics `(u, v)` with the point `(1 - u - v) p0 + u p1 + v p2`
 //!   (Embree's and Open3D's convention); `normal` is the unit geometric normal of the hit

@@ -532,7 +532,8 @@ crate::simd_dispatch! {
                 }
                 pk.load(active, false);
                 let mut extra = HitVwd::none();
-                let best = trace_packet::<false, true>(bvh, &mut pk, &mut stack, &mut c, &mut extra);
+                let best =
+                    trace_packet::<false, true>(bvh, &mut pk, &mut stack, &mut c, &mut extra);
                 for l in 0..LANES {
                     if active & (1 << l) == 0 {
                         continue;
