@@ -51,7 +51,7 @@ fn rows3<T: Copy + Default + Send + Sync>(
     if let Some(flat) = a.as_slice() {
         // C-contiguous (the usual case): one pass over the buffer, by all threads (with the
         // GIL held, so that no Python thread writes the array meanwhile).
-        return Ok(depthray::query::rows3(flat));
+        return Ok(depthray::mesh::rows3(flat));
     }
     Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
@@ -680,6 +680,14 @@ enum Coords<'py> {
 }
 
 impl Coords<'_> {
+    /// How many rows.
+    fn rows(&self) -> usize {
+        match self {
+            Coords::F64(a) => a.shape()[0],
+            Coords::F32(a) => a.shape()[0],
+        }
+    }
+
     /// The rows, lent to the query: read while the GIL is released, so a Python thread could
     /// write the array meanwhile; `LentRows` reads each value once, and such a write changes
     /// only the answers for its rows.
@@ -688,8 +696,8 @@ impl Coords<'_> {
         // `self` keeps it alive and unresized for as long as the rows are lent.
         unsafe {
             match self {
-                Coords::F64(a) => LentRows::f64(a.data(), a.shape()[0]),
-                Coords::F32(a) => LentRows::f32(a.data(), a.shape()[0]),
+                Coords::F64(a) => LentRows::f64(a.data(), self.rows()),
+                Coords::F32(a) => LentRows::f32(a.data(), self.rows()),
             }
         }
     }
@@ -706,11 +714,10 @@ fn ray_arrays<'py>(
         coords(origins, "origins")?,
         coords(directions, "directions")?,
     );
-    if so.iter().product::<usize>() != sd.iter().product::<usize>() {
+    let (no, nd) = (o.rows(), d.rows());
+    if no != nd {
         return Err(PyValueError::new_err(format!(
-            "origins and directions must have the same number of rays, got {} and {}",
-            so.iter().product::<usize>() / 3,
-            sd.iter().product::<usize>() / 3
+            "origins and directions must have the same number of rays, got {no} and {nd}"
         )));
     }
     let width = (so.len() == 3 && so == sd).then(|| so[1]);

@@ -354,8 +354,9 @@ impl Mesh {
     }
 }
 
-/// A coordinate type positions may come in.
-pub(crate) trait Coord: Copy + std::fmt::Debug {
+/// A coordinate type positions and ray queries' rows may come in: `f32` or `f64` (an f32
+/// widens exactly).
+pub trait Coord: Copy + std::fmt::Debug + Into<f64> + Send + Sync {
     fn finite(self) -> bool;
 }
 impl Coord for f32 {
@@ -367,6 +368,21 @@ impl Coord for f64 {
     fn finite(self) -> bool {
         self.is_finite()
     }
+}
+
+/// The rows of a flat buffer of `3 n` values (an (n, 3) array of vertex positions in C
+/// order), copied by the threads of the current pool.
+pub fn rows3<T: Copy + Default + Send + Sync>(flat: &[T]) -> Vec<[T; 3]> {
+    const ROWS: usize = 1024;
+    let mut out = vec![[T::default(); 3]; flat.len() / 3];
+    out.par_chunks_mut(ROWS)
+        .zip(flat.par_chunks(3 * ROWS))
+        .for_each(|(rows, src)| {
+            for (r, s) in rows.iter_mut().zip(src.chunks_exact(3)) {
+                *r = [s[0], s[1], s[2]];
+            }
+        });
+    out
 }
 
 /// The invariants of [`Mesh`].

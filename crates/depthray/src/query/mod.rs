@@ -26,7 +26,7 @@
 
 mod rows;
 
-pub use rows::{Coordinate, LentRows, Rows};
+pub use rows::{LentRows, Rows};
 
 use rayon::prelude::*;
 
@@ -394,7 +394,7 @@ impl RayQuery {
 /// Input rows this many rows ahead are prefetched as the rays are mapped.
 const ROWS_AHEAD: usize = 32;
 
-/// Hits this many rays ahead have their leaf record and normal prefetched.
+/// Hits this many rays ahead have their normal prefetched.
 const PREFETCH_AHEAD: usize = 8;
 
 /// The traced (f32, frame) and world (f64) corners of the leaf record `t` of `mesh`'s BVH:
@@ -430,21 +430,6 @@ fn unit_normal(w: [DVec3; 3], traced: [Vec3; 3]) -> [f32; 3] {
         n = (b - a).cross(c - a);
     }
     n.normalized().as_f32().to_array()
-}
-
-/// The rows of a flat buffer of `3 n` values (an (n, 3) array in C order), copied by the
-/// threads of the current pool: the conversion of ray and point arrays, which would otherwise
-/// be the serial part of a query on many threads.
-pub fn rows3<T: Copy + Default + Send + Sync>(flat: &[T]) -> Vec<[T; 3]> {
-    let mut out = vec![[T::default(); 3]; flat.len() / 3];
-    out.par_chunks_mut(TASK)
-        .zip(flat.par_chunks(3 * TASK))
-        .for_each(|(rows, src)| {
-            for (r, s) in rows.iter_mut().zip(src.chunks_exact(3)) {
-                *r = [s[0], s[1], s[2]];
-            }
-        });
-    out
 }
 
 /// What is wrong with a ray (in the order a ray is checked).

@@ -5,12 +5,8 @@
 
 use std::marker::PhantomData;
 
+use crate::mesh::Coord;
 use crate::simd::prefetch;
-
-/// A coordinate type of [`Rows`]: `f64`, or `f32` (widened exactly).
-pub trait Coordinate: Copy + Into<f64> + Send + Sync {}
-impl Coordinate for f64 {}
-impl Coordinate for f32 {}
 
 /// Rows of three coordinates, read one row at a time.
 pub trait Rows: Sync {
@@ -24,7 +20,7 @@ pub trait Rows: Sync {
     }
 }
 
-impl<T: Coordinate> Rows for [[T; 3]] {
+impl<T: Coord> Rows for [[T; 3]] {
     fn count(&self) -> usize {
         self.len()
     }
@@ -38,7 +34,7 @@ impl<T: Coordinate> Rows for [[T; 3]] {
     }
 }
 
-impl<T: Coordinate> Rows for Vec<[T; 3]> {
+impl<T: Coord> Rows for Vec<[T; 3]> {
     fn count(&self) -> usize {
         self.len()
     }
@@ -52,7 +48,7 @@ impl<T: Coordinate> Rows for Vec<[T; 3]> {
     }
 }
 
-impl<T: Coordinate, const N: usize> Rows for [[T; 3]; N] {
+impl<T: Coord, const N: usize> Rows for [[T; 3]; N] {
     fn count(&self) -> usize {
         N
     }
