@@ -14,6 +14,8 @@
 
 use std::sync::Arc;
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 use crate::geom::DVec3;
 use crate::mesh::{BoundingSphere, Mesh};
@@ -166,21 +168,32 @@ impl InstanceMap {
     }
 
     /// Turns merged triangle ids (`-1` = miss) into local ones in place and returns the
-    /// instance ids (`-1` = miss).
+    /// instance ids (`-1` = miss), in parallel. With one instance (or none) the ids are local
+    /// already: only the instance ids are written, without a search per pixel.
     pub fn split(&self, triangle_id: &mut [i32]) -> Vec<i32> {
-        triangle_id
-            .iter_mut()
-            .map(|id| {
-                if *id < 0 {
-                    return -1;
-                }
-                let (k, local) = self.locate(*id as u32);
-                *id = local as i32;
-                k as i32
-            })
-            .collect()
+        let mut instance = Vec::new();
+        let pixels = triangle_id.par_iter_mut().with_min_len(SPLIT_CHUNK);
+        if self.first.len() <= 1 {
+            // `-1` for a miss, `0` for a hit: the id's sign spread over its bits.
+            pixels.map(|id| *id >> 31).collect_into_vec(&mut instance);
+        } else {
+            pixels
+                .map(|id| {
+                    if *id < 0 {
+                        return -1;
+                    }
+                    let (k, local) = self.locate(*id as u32);
+                    *id = local as i32;
+                    k as i32
+                })
+                .collect_into_vec(&mut instance);
+        }
+        instance
     }
 }
+
+/// Pixels per task of [`InstanceMap::split`].
+const SPLIT_CHUNK: usize = 1 << 14;
 
 /// Instances with checked transforms; the list may be empty.
 #[derive(Clone, Debug, Default)]
@@ -381,6 +394,31 @@ mod tests {
         let mut ids = vec![-1, 0, 5];
         assert_eq!(map.split(&mut ids), vec![-1, 0, 2]);
         assert_eq!(ids, vec![-1, 0, 2]);
+        // Across the chunks of the parallel pass, and with one instance (ids kept as they are).
+        let n = 3 * SPLIT_CHUNK + 5;
+        let merged: Vec<i32> = (0..n as i32)
+            .map(|i| if i % 7 == 0 { -1 } else { i % 6 })
+            .collect();
+        let mut ids = merged.clone();
+        let inst_ids = map.split(&mut ids);
+        for ((&m, &local), &k) in merged.iter().zip(&ids).zip(&inst_ids) {
+            let want = if m < 0 {
+                (-1, -1)
+            } else {
+                (map.locate(m as u32).1 as i32, map.locate(m as u32).0 as i32)
+            };
+            assert_eq!((local, k), want, "merged id {m}");
+        }
+        let one = Instances::new(vec![inst(&tri, 0.0)]).unwrap();
+        let (_, map1) = one.merged().unwrap();
+        let mut ids = merged.iter().map(|&m| m.min(2)).collect::<Vec<_>>();
+        let before = ids.clone();
+        let inst_ids = map1.split(&mut ids);
+        assert_eq!(ids, before);
+        assert!(inst_ids
+            .iter()
+            .zip(&ids)
+            .all(|(&k, &id)| k == if id < 0 { -1 } else { 0 }));
         let bad = Instance {
             mesh: tri,
             world_from_mesh: Transform([[0.0; 4]; 4]),
