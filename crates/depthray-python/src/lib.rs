@@ -1012,12 +1012,17 @@ impl Scene {
         let (h, w) = cams
             .first()
             .map_or((0, 0), |c| (c.height as usize, c.width as usize));
-        let mut flat = Vec::with_capacity(views.len() * h * w);
+        let images: Vec<_> = views.iter().map(|v| &v.image).collect();
+        let flat = py
+            .detach(|| {
+                depthray::methods::with_threads(threads, || DepthImage::depth_stack(&images))
+            })
+            .map_err(err)?;
         let list = PyList::empty(py);
         for v in &views {
-            flat.extend_from_slice(&v.image.depth);
             list.append(stats_dict(py, &v.stats)?)?;
         }
+        drop(images);
         drop(views);
         let d = PyDict::new(py);
         d.set_item("depth", flat.into_pyarray(py).reshape([cams.len(), h, w])?)?;

@@ -1,5 +1,7 @@
 //! The result of a render: a depth image with its triangle ids.
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 
 /// What a depth value measures. Both are in world units.
@@ -55,6 +57,22 @@ impl DepthImage {
             depth: vec![f32::INFINITY; n],
             triangle_id: vec![-1; n],
         }
+    }
+
+    /// The depths of `images`, all of this size, one after the other: a `(V, H, W)` stack,
+    /// copied in parallel (the stack's pages are first touched by the threads that fill
+    /// them, not by one thread while the others wait).
+    pub fn depth_stack(images: &[&DepthImage]) -> Vec<f32> {
+        let n = images.first().map_or(0, |i| i.depth.len());
+        debug_assert!(images.iter().all(|i| i.depth.len() == n));
+        let mut stack = vec![0f32; images.len() * n];
+        if n != 0 {
+            stack
+                .par_chunks_mut(n)
+                .zip(images)
+                .for_each(|(out, img)| out.copy_from_slice(&img.depth));
+        }
+        stack
     }
 
     /// Number of pixels whose ray hits the mesh.
