@@ -46,16 +46,31 @@ pub struct DepthImage {
     pub triangle_id: Vec<i32>,
 }
 
+/// Pixels from which [`filled`] fills, and [`DepthImage::hit_count`] counts, in parallel.
+const PARALLEL_PIXELS: usize = 1 << 16;
+
+/// `vec![v; n]`, filled in parallel when `n` is large: a fresh buffer's pages are first
+/// touched where it is filled, which for a 1024² image costs as much as the fill itself, and
+/// one thread doing both leaves the others waiting.
+fn filled<T: Copy + Send + Sync>(v: T, n: usize) -> Vec<T> {
+    if n < PARALLEL_PIXELS {
+        return vec![v; n];
+    }
+    let mut out = Vec::with_capacity(n);
+    out.par_extend(rayon::iter::repeat_n(v, n).with_min_len(PARALLEL_PIXELS));
+    out
+}
+
 impl DepthImage {
-    /// An image where every pixel misses.
+    /// An image where every pixel misses, a large one filled in parallel ([`filled`]).
     pub fn empty(width: u32, height: u32, kind: DepthKind) -> DepthImage {
         let n = width as usize * height as usize;
         DepthImage {
             width,
             height,
             kind,
-            depth: vec![f32::INFINITY; n],
-            triangle_id: vec![-1; n],
+            depth: filled(f32::INFINITY, n),
+            triangle_id: filled(-1, n),
         }
     }
 
@@ -77,7 +92,15 @@ impl DepthImage {
 
     /// Number of pixels whose ray hits the mesh.
     pub fn hit_count(&self) -> usize {
-        self.triangle_id.iter().filter(|&&id| id >= 0).count()
+        let hit = |&&id: &&i32| id >= 0;
+        if self.triangle_id.len() < PARALLEL_PIXELS {
+            return self.triangle_id.iter().filter(hit).count();
+        }
+        self.triangle_id
+            .par_iter()
+            .with_min_len(PARALLEL_PIXELS)
+            .filter(hit)
+            .count()
     }
 
     /// Smallest and largest finite depth, `None` when nothing was hit.
