@@ -955,13 +955,11 @@ impl Scene {
         let cam = camera.0;
         let out = py
             .detach(|| {
-                run_polling(POLL_INTERVAL, check_signals, |c| {
-                    depthray::methods::with_threads(threads, || {
-                        depthray::job::render_full_until(&self.0, &cam, &opts, &want, c)
-                    })
+                run_polling(threads, POLL_INTERVAL, check_signals, |c| {
+                    depthray::job::render_full_until(&self.0, &cam, &opts, &want, c)
                 })
-            })?
-            .map_err(err)?
+            })
+            .map_err(err)??
             .map_err(err)?;
         let shape = [out.image.height as usize, out.image.width as usize];
         let d = PyDict::new(py);
@@ -1001,13 +999,11 @@ impl Scene {
         let cams: Vec<_> = cameras.iter().map(|c| c.0).collect();
         let views = py
             .detach(|| {
-                run_polling(POLL_INTERVAL, check_signals, |c| {
-                    depthray::methods::with_threads(threads, || {
-                        self.0.render_many_until(&cams, &opts, c)
-                    })
+                run_polling(threads, POLL_INTERVAL, check_signals, |c| {
+                    self.0.render_many_until(&cams, &opts, c)
                 })
-            })?
-            .map_err(err)?
+            })
+            .map_err(err)??
             .map_err(err)?;
         let (h, w) = cams
             .first()
@@ -1444,13 +1440,11 @@ fn render_to_dir<'py>(
     let inst = instances(mesh)?;
     let s = py
         .detach(|| {
-            run_polling(POLL_INTERVAL, check_signals, |c| {
-                depthray::methods::with_threads(threads, || {
-                    render_instances_to_dir_until(inst, &out_dir, &job, c)
-                })
+            run_polling(threads, POLL_INTERVAL, check_signals, |c| {
+                render_instances_to_dir_until(inst, &out_dir, &job, c)
             })
-        })?
-        .map_err(err)?
+        })
+        .map_err(err)??
         .map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("views", s.records.len())?;

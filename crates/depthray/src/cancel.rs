@@ -9,7 +9,7 @@
 //! before its parallel loop, and hands it to the workers. The render interface thus stays the
 //! same for every method, and a render without a token pays one thread-local read.
 //!
-//! [`run_polling`] runs cancellable work on the rayon pool while the calling thread polls (the
+//! [`run_polling`] runs cancellable work on a rayon pool while the calling thread polls (the
 //! Python bindings poll for Ctrl-C there, without holding the GIL while they wait).
 
 use std::cell::RefCell;
@@ -94,44 +94,61 @@ impl Watch {
 /// the time to the work's next check.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Runs `work` on a worker of rayon's global pool with a fresh token, while this thread calls
-/// `poll` every `interval` until the work is done. When `poll` fails, the token is cancelled,
-/// the work is waited for (it stops at its next check) and `poll`'s error is returned.
+/// Runs `work` on a worker of the pool of `threads` threads ([`crate::threads::pool`]; 0:
+/// rayon's global pool) with a fresh token, while this thread calls `poll` every `interval`
+/// until the work is done. When `poll` fails, the token is cancelled, the work is waited for
+/// (it stops at its next check) and `poll`'s error is returned. The outer error: the pool
+/// could not be started.
 ///
-/// The work starts on a pool worker, not on a thread of its own: a thread started per call,
-/// whose parallel loops then handed their work to the pool and waited to be woken, cost about
-/// a tenth of a millisecond a call, a fifth of a small view. Dead end: spinning on the result
-/// for a few tens of microseconds before sleeping made a 1x1 render eight times faster but a
-/// 64² view slower, at one pool thread and at two.
+/// The work starts on a worker of the pool it renders with, so the parallel loops inside it
+/// stay there: one hand-over per call. Dead ends: a thread started per call, whose parallel
+/// loops then handed their work to the pool and waited to be woken, cost about a tenth of a
+/// millisecond a call, a fifth of a small view; the work started on the global pool and moved
+/// to the wanted pool from there (two hand-overs, and at one thread consecutive calls landing
+/// on either core, their caches cold) cost a small view at one thread a third more than the
+/// same views rendered in one call; spinning on the result for a few tens of microseconds
+/// before sleeping made a 1x1 render eight times faster but a 64² view slower.
 pub fn run_polling<R: Send, E>(
+    threads: usize,
     interval: Duration,
     mut poll: impl FnMut() -> std::result::Result<(), E>,
     work: impl FnOnce(&Cancel) -> R + Send,
-) -> std::result::Result<R, E> {
+) -> Result<std::result::Result<R, E>> {
+    let out = match crate::threads::pool(threads)? {
+        None => rayon::in_place_scope(|s| poll_in_scope(s, interval, &mut poll, work)),
+        Some(p) => p.in_place_scope(|s| poll_in_scope(s, interval, &mut poll, work)),
+    };
+    Ok(out.expect("the work either sent its result or panicked"))
+}
+
+/// [`run_polling`] inside its scope: `None` when the work panicked (the scope passes the
+/// panic on as it closes).
+fn poll_in_scope<'s, R: Send + 's, E>(
+    s: &rayon::Scope<'s>,
+    interval: Duration,
+    poll: &mut impl FnMut() -> std::result::Result<(), E>,
+    work: impl FnOnce(&Cancel) -> R + Send + 's,
+) -> Option<std::result::Result<R, E>> {
     let token = Cancel::new();
     let (done_tx, done_rx) = mpsc::channel::<R>();
     let worker_token = token.clone();
-    let out = rayon::in_place_scope(|s| {
-        s.spawn(move |_| {
-            let _ = done_tx.send(work(&worker_token));
-        });
-        loop {
-            match done_rx.recv_timeout(interval) {
-                Ok(r) => return Some(Ok(r)),
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    if let Err(e) = poll() {
-                        token.cancel();
-                        let _ = done_rx.recv();
-                        return Some(Err(e));
-                    }
-                }
-                // The work panicked (dropping the sender): the scope passes the panic on as
-                // it closes.
-                Err(mpsc::RecvTimeoutError::Disconnected) => return None,
-            }
-        }
+    s.spawn(move |_| {
+        let _ = done_tx.send(work(&worker_token));
     });
-    out.expect("the work either sent its result or panicked")
+    loop {
+        match done_rx.recv_timeout(interval) {
+            Ok(r) => return Some(Ok(r)),
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if let Err(e) = poll() {
+                    token.cancel();
+                    let _ = done_rx.recv();
+                    return Some(Err(e));
+                }
+            }
+            // The work panicked, dropping the sender.
+            Err(mpsc::RecvTimeoutError::Disconnected) => return None,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -160,6 +177,7 @@ mod tests {
     fn polling_cancels_the_work_and_returns_the_poll_error() {
         let mut polls = 0;
         let r: std::result::Result<u32, &str> = run_polling(
+            0,
             Duration::from_millis(1),
             || {
                 polls += 1;
@@ -177,12 +195,23 @@ mod tests {
                 }
                 spins
             },
-        );
+        )
+        .unwrap();
         assert_eq!(r, Err("interrupted"));
         assert_eq!(polls, 3);
-        let r: std::result::Result<u32, ()> =
-            run_polling(Duration::from_millis(50), || Ok(()), |_| 7);
-        assert_eq!(r, Ok(7));
+        for threads in [0, 1, 2] {
+            let r: std::result::Result<u32, ()> =
+                run_polling(threads, Duration::from_millis(50), || Ok(()), |_| 7).unwrap();
+            assert_eq!(r, Ok(7));
+        }
+        // The work runs on the pool asked for.
+        let r = run_polling(
+            3,
+            Duration::from_millis(50),
+            || Ok::<(), ()>(()),
+            |_| rayon::current_num_threads(),
+        );
+        assert_eq!(r.unwrap(), Ok(3));
     }
 
     /// A panic of the work reaches the caller with its own message.
@@ -190,6 +219,7 @@ mod tests {
     fn polling_passes_a_panic_on() {
         let r = std::panic::catch_unwind(|| {
             run_polling(
+                0,
                 Duration::from_millis(1),
                 || Ok::<(), ()>(()),
                 |_| -> u32 { panic!("the work's own message") },
