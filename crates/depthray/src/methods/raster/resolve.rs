@@ -15,7 +15,10 @@
 //! 16 lanes on AVX-512) took more instructions than the scalar code, gathering and transposing
 //! the nine corner coordinates eating the gain; and in cluster order, the winners' corners
 //! read from the order's copy through a mesh-to-order map, so that a tile's reads are
-//! coherent, was no faster, the prefetches already hiding the scattered reads.
+//! coherent, was no faster, the prefetches already hiding the scattered reads; and the rays'
+//! shear constants made a tile row at a time in lane loops (their three divisions
+//! vectorised), with the covered pixels packed eight at a time from a table of set bits, gave
+//! the same time.
 
 use super::frame::Frame;
 use super::vocab::TILE;
