@@ -94,7 +94,7 @@ impl Watch {
 /// the time to the work's next check.
 pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Runs `work` on a worker of the pool of `threads` threads ([`crate::threads::pool`]; 0:
+/// Runs `work` on a worker of a pool of `threads` threads ([`crate::threads::lease`]; 0:
 /// rayon's global pool) with a fresh token, while this thread calls `poll` every `interval`
 /// until the work is done. When `poll` fails, the token is cancelled, the work is waited for
 /// (it stops at its next check) and `poll`'s error is returned. The outer error: the pool
@@ -114,10 +114,8 @@ pub fn run_polling<R: Send, E>(
     mut poll: impl FnMut() -> std::result::Result<(), E>,
     work: impl FnOnce(&Cancel) -> R + Send,
 ) -> Result<std::result::Result<R, E>> {
-    let out = match crate::threads::pool(threads)? {
-        None => rayon::in_place_scope(|s| poll_in_scope(s, interval, &mut poll, work)),
-        Some(p) => p.in_place_scope(|s| poll_in_scope(s, interval, &mut poll, work)),
-    };
+    let pool = crate::threads::lease(threads)?;
+    let out = pool.in_place_scope(|s| poll_in_scope(s, interval, &mut poll, work));
     Ok(out.expect("the work either sent its result or panicked"))
 }
 

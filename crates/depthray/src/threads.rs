@@ -1,43 +1,119 @@
-//! Rayon pools of a fixed size, made once per thread count and kept for the process.
+//! Rayon pools of a fixed size, made on first use and kept for the process: each call leases
+//! one for as long as it runs, so that calls from several threads at once (Python threads
+//! rendering views of a shared scene, each at one thread) run side by side rather than queue
+//! for one pool.
 
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Mutex, OnceLock};
 
 use crate::error::{Error, Result};
 
-/// Runs `f` on a rayon pool of `threads` threads (0 = rayon's global pool, all cores).
+/// Runs `f` on a rayon pool of `threads` threads (0 = rayon's global pool, all cores),
+/// leased for the call ([`lease`]).
 ///
-/// Pools are made once per thread count and kept for the process, so that a render does not
-/// pay a thread start and cold workers on every call. `f` runs on one of the pool's workers,
-/// so the parallel loops inside it start there: each loop started from a thread outside the
-/// pool would hand its work over and wait to be woken, which costs a third of a small view
-/// (100 views of the Bunny at 64²).
+/// `f` runs on one of the pool's workers, so the parallel loops inside it start there: each
+/// loop started from a thread outside the pool would hand its work over and wait to be
+/// woken, which costs a third of a small view (100 views of the Bunny at 64²).
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Result<R> {
-    Ok(match pool(threads)? {
-        None => rayon::scope(|_| f()),
-        Some(p) => p.install(f),
+    Ok(lease(threads)?.install(f))
+}
+
+/// A pool of a fixed number of threads held by one call, or rayon's global pool; a held pool
+/// goes back to the idle ones when the lease is dropped.
+pub struct Lease {
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+/// Idle pools by thread count.
+fn idle() -> &'static Mutex<HashMap<usize, Vec<rayon::ThreadPool>>> {
+    static IDLE: OnceLock<Mutex<HashMap<usize, Vec<rayon::ThreadPool>>>> = OnceLock::new();
+    IDLE.get_or_init(Default::default)
+}
+
+/// A pool of `threads` threads for one call (0: rayon's global pool, shared by every call):
+/// an idle one, or a new one when every pool of that size is in use. Pools are kept for the
+/// process, so that a render does not pay a thread start and cold workers on every call; a
+/// process keeps as many of a size as calls of that size ever ran at once.
+pub fn lease(threads: usize) -> Result<Lease> {
+    if threads == 0 {
+        return Ok(Lease {
+            pool: None,
+            threads,
+        });
+    }
+    let reused = idle()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get_mut(&threads)
+        .and_then(Vec::pop);
+    let pool = match reused {
+        Some(p) => p,
+        None => rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?,
+    };
+    Ok(Lease {
+        pool: Some(pool),
+        threads,
     })
 }
 
-/// The pool of `threads` threads (made on first use and kept), or `None` for rayon's global
-/// pool (`threads == 0`).
-pub fn pool(threads: usize) -> Result<Option<Arc<rayon::ThreadPool>>> {
-    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
-    if threads == 0 {
-        return Ok(None);
+impl Lease {
+    /// Runs `f` on one of the pool's workers.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            None => rayon::scope(|_| f()),
+            Some(p) => p.install(f),
+        }
     }
-    let mut pools = POOLS
-        .get_or_init(Default::default)
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    if let Some(p) = pools.get(&threads) {
-        return Ok(Some(p.clone()));
+
+    /// `rayon::in_place_scope` on the pool: `f` runs on this thread, and what it spawns on
+    /// the pool's workers.
+    pub fn in_place_scope<'s, R>(&self, f: impl FnOnce(&rayon::Scope<'s>) -> R) -> R {
+        match &self.pool {
+            None => rayon::in_place_scope(f),
+            Some(p) => p.in_place_scope(f),
+        }
     }
-    let p = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?;
-    let p = Arc::new(p);
-    pools.insert(threads, p.clone());
-    Ok(Some(p))
+}
+
+impl Drop for Lease {
+    fn drop(&mut self) {
+        if let Some(p) = self.pool.take() {
+            idle()
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .entry(self.threads)
+                .or_default()
+                .push(p);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calls_at_once_get_pools_of_their_own_and_pools_are_reused() {
+        // A thread count no other test uses: the idle pools are the process's.
+        const N: usize = 7;
+        let idle_n = || idle().lock().unwrap().get(&N).map_or(0, Vec::len);
+        let a = lease(N).unwrap();
+        let b = lease(N).unwrap();
+        let (pa, pb) = (a.pool.as_ref().unwrap(), b.pool.as_ref().unwrap());
+        assert!(!std::ptr::eq(pa, pb), "two leases at once are two pools");
+        assert_eq!(a.install(rayon::current_num_threads), N);
+        assert_eq!(b.install(rayon::current_num_threads), N);
+        drop(a);
+        drop(b);
+        assert_eq!(idle_n(), 2);
+        let c = lease(N).unwrap();
+        assert_eq!(idle_n(), 1, "an idle pool is reused");
+        assert_eq!(c.install(rayon::current_num_threads), N);
+        drop(c);
+        assert_eq!(lease(0).unwrap().install(|| 1 + 1), 2);
+    }
 }
