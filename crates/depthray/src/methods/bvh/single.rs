@@ -306,15 +306,25 @@ fn run<const STATS: bool, const UV: bool>(
 ) -> SingleStats {
     let mut st = SingleStats::default();
     bounds.check(rays.len());
+    let mut spare = SPARE_WALKS.with(|s| std::mem::take(&mut *s.borrow_mut()));
     let mut walks: Vec<(usize, Walk)> = (0..INTERLEAVE.min(rays.len()))
-        .map(|i| (i, Walk::new(&rays[i], bounds.of(i))))
+        .map(|i| match spare.pop() {
+            Some(mut w) => {
+                w.restart(&rays[i], bounds.of(i));
+                (i, w)
+            }
+            None => (i, Walk::new(&rays[i], bounds.of(i))),
+        })
         .collect();
+    let keep = |spare: Vec<Walk>| SPARE_WALKS.with(|s| *s.borrow_mut() = spare);
     if bvh.nodes.is_empty() {
         walks.truncate(1);
         for i in 0..rays.len() {
             walks[0].1.restart(&rays[i], bounds.of(i));
             put(i, &walks[0].1);
         }
+        spare.extend(walks.into_iter().map(|(_, w)| w));
+        keep(spare);
         return st;
     }
     let mut next = walks.len();
@@ -333,11 +343,18 @@ fn run<const STATS: bool, const UV: bool>(
                 next += 1;
                 w += 1;
             } else {
-                walks.swap_remove(w);
+                spare.push(walks.swap_remove(w).1);
             }
         }
     }
+    keep(spare);
     st
+}
+
+thread_local! {
+    /// Walks (and their stacks' allocations) kept on this thread between calls of [`run`]:
+    /// a call per row of a small image otherwise spent a tenth of the view allocating them.
+    static SPARE_WALKS: std::cell::RefCell<Vec<Walk>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 crate::simd_dispatch! {
