@@ -104,10 +104,9 @@ pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 /// stay there: one hand-over per call. Dead ends: a thread started per call, whose parallel
 /// loops then handed their work to the pool and waited to be woken, cost about a tenth of a
 /// millisecond a call, a fifth of a small view; the work started on the global pool and moved
-/// to the wanted pool from there (two hand-overs, and at one thread consecutive calls landing
-/// on either core, their caches cold) cost a small view at one thread a third more than the
-/// same views rendered in one call; spinning on the result for a few tens of microseconds
-/// before sleeping made a 1x1 render eight times faster but a 64² view slower.
+/// from there to the wanted pool (two hand-overs) made small views at one thread a fifth
+/// slower; spinning on the result for a few tens of microseconds before sleeping made a 1x1
+/// render eight times faster but a 64² view slower.
 pub fn run_polling<R: Send, E>(
     threads: usize,
     interval: Duration,

@@ -74,7 +74,7 @@ impl DepthImage {
         }
     }
 
-    /// The depths of `images`, all of this size, one after the other: a `(V, H, W)` stack,
+    /// The depths of `images`, all of one size, one after the other: a `(V, H, W)` stack,
     /// copied in parallel (the stack's pages are first touched by the threads that fill
     /// them, not by one thread while the others wait).
     pub fn depth_stack(images: &[&DepthImage]) -> Vec<f32> {

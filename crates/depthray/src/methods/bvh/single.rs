@@ -353,7 +353,7 @@ fn run<const STATS: bool, const UV: bool>(
 
 thread_local! {
     /// Walks (and their stacks' allocations) kept on this thread between calls of [`run`]:
-    /// a call per row of a small image otherwise spent a tenth of the view allocating them.
+    /// with a call per row of a small image, allocating them took several percent of a view.
     static SPARE_WALKS: std::cell::RefCell<Vec<Walk>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
