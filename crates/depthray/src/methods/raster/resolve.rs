@@ -109,7 +109,9 @@ pub fn resolve_tile_body(
     let mut last = u32::MAX;
     let mut q = [Vec3::default(); 3];
     for (i, &local) in list.iter().enumerate() {
-        // Prefetch the index triple 16 pixels ahead and the positions 8 pixels ahead.
+        // Prefetch the index triple 16 pixels ahead and the positions 8 pixels ahead. (Dead
+        // end: once per run of pixels with the same winner, a compare and a branch a pixel,
+        // which made the resolve slower.)
         if let Some(&ahead) = list.get(i + 16) {
             prefetch(tris.as_ptr().wrapping_add(id[ahead as usize] as usize));
         }
