@@ -103,8 +103,6 @@ mod tests {
         let idle_n = || idle().lock().unwrap().get(&N).map_or(0, Vec::len);
         let a = lease(N).unwrap();
         let b = lease(N).unwrap();
-        let (pa, pb) = (a.pool.as_ref().unwrap(), b.pool.as_ref().unwrap());
-        assert!(!std::ptr::eq(pa, pb), "two leases at once are two pools");
         assert_eq!(a.install(rayon::current_num_threads), N);
         assert_eq!(b.install(rayon::current_num_threads), N);
         drop(a);
@@ -115,5 +113,21 @@ mod tests {
         assert_eq!(c.install(rayon::current_num_threads), N);
         drop(c);
         assert_eq!(lease(0).unwrap().install(|| 1 + 1), 2);
+    }
+
+    /// Two calls at one thread each run at once: the first holds its pool's only worker until
+    /// the second has run, which a shared pool would make wait.
+    #[test]
+    fn calls_at_one_thread_each_run_side_by_side() {
+        let (a, b) = (lease(1).unwrap(), lease(1).unwrap());
+        let (tx, rx) = std::sync::mpsc::channel();
+        let met = std::thread::scope(|s| {
+            let first = s.spawn(|| {
+                a.install(move || rx.recv_timeout(std::time::Duration::from_secs(20)).is_ok())
+            });
+            b.install(|| tx.send(()).unwrap());
+            first.join().unwrap()
+        });
+        assert!(met, "the second call waited for the first");
     }
 }
