@@ -997,10 +997,15 @@ impl Scene {
             row_stride,
         };
         let cams: Vec<_> = cameras.iter().map(|c| c.0).collect();
-        let views = py
+        // The stack is made on the render's own pool, and the views' images freed there.
+        let (flat, stats) = py
             .detach(|| {
                 run_polling(threads, POLL_INTERVAL, check_signals, |c| {
-                    self.0.render_many_until(&cams, &opts, c)
+                    let views = self.0.render_many_until(&cams, &opts, c)?;
+                    let images: Vec<_> = views.iter().map(|v| &v.image).collect();
+                    let flat = DepthImage::depth_stack(&images);
+                    let stats: Vec<_> = views.into_iter().map(|v| v.stats).collect();
+                    Ok::<_, Error>((flat, stats))
                 })
             })
             .map_err(err)??
@@ -1008,18 +1013,10 @@ impl Scene {
         let (h, w) = cams
             .first()
             .map_or((0, 0), |c| (c.height as usize, c.width as usize));
-        let images: Vec<_> = views.iter().map(|v| &v.image).collect();
-        let flat = py
-            .detach(|| {
-                depthray::methods::with_threads(threads, || DepthImage::depth_stack(&images))
-            })
-            .map_err(err)?;
         let list = PyList::empty(py);
-        for v in &views {
-            list.append(stats_dict(py, &v.stats)?)?;
+        for st in &stats {
+            list.append(stats_dict(py, st)?)?;
         }
-        drop(images);
-        drop(views);
         let d = PyDict::new(py);
         d.set_item("depth", flat.into_pyarray(py).reshape([cams.len(), h, w])?)?;
         d.set_item("stats", list)?;

@@ -46,8 +46,9 @@ pub struct DepthImage {
     pub triangle_id: Vec<i32>,
 }
 
-/// Pixels from which [`filled`] fills, and [`DepthImage::hit_count`] counts, in parallel.
-const PARALLEL_PIXELS: usize = 1 << 16;
+/// Pixels from which a pass over an image runs in parallel, and the fewest per task: the
+/// fill of [`filled`], [`DepthImage::hit_count`], and `crate::instances::InstanceMap::split`.
+pub(crate) const PARALLEL_PIXELS: usize = 1 << 16;
 
 /// `vec![v; n]`, filled in parallel when `n` is large: a fresh buffer's pages are first
 /// touched where it is filled, which for a 1024² image costs as much as the fill itself, and

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::geom::DVec3;
+use crate::image::PARALLEL_PIXELS;
 use crate::mesh::{BoundingSphere, Mesh};
 
 /// Most triangles a scene may hold: triangle ids are `i32` in images.
@@ -172,7 +173,7 @@ impl InstanceMap {
     /// already: only the instance ids are written, without a search per pixel.
     pub fn split(&self, triangle_id: &mut [i32]) -> Vec<i32> {
         let mut instance = Vec::new();
-        let pixels = triangle_id.par_iter_mut().with_min_len(SPLIT_CHUNK);
+        let pixels = triangle_id.par_iter_mut().with_min_len(PARALLEL_PIXELS);
         if self.first.len() <= 1 {
             // `-1` for a miss, `0` for a hit: the id's sign spread over its bits.
             pixels.map(|id| *id >> 31).collect_into_vec(&mut instance);
@@ -191,9 +192,6 @@ impl InstanceMap {
         instance
     }
 }
-
-/// Pixels per task of [`InstanceMap::split`].
-const SPLIT_CHUNK: usize = 1 << 14;
 
 /// Instances with checked transforms; the list may be empty.
 #[derive(Clone, Debug, Default)]
@@ -395,7 +393,7 @@ mod tests {
         assert_eq!(map.split(&mut ids), vec![-1, 0, 2]);
         assert_eq!(ids, vec![-1, 0, 2]);
         // Across the chunks of the parallel pass, and with one instance (ids kept as they are).
-        let n = 3 * SPLIT_CHUNK + 5;
+        let n = 3 * PARALLEL_PIXELS + 5;
         let merged: Vec<i32> = (0..n as i32)
             .map(|i| if i % 7 == 0 { -1 } else { i % 6 })
             .collect();

@@ -22,7 +22,6 @@ pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> Re
 /// goes back to the idle ones when the lease is dropped.
 pub struct Lease {
     pool: Option<rayon::ThreadPool>,
-    threads: usize,
 }
 
 /// Idle pools by thread count.
@@ -37,10 +36,7 @@ fn idle() -> &'static Mutex<HashMap<usize, Vec<rayon::ThreadPool>>> {
 /// process keeps as many of a size as calls of that size ever ran at once.
 pub fn lease(threads: usize) -> Result<Lease> {
     if threads == 0 {
-        return Ok(Lease {
-            pool: None,
-            threads,
-        });
+        return Ok(Lease { pool: None });
     }
     let reused = idle()
         .lock()
@@ -54,10 +50,7 @@ pub fn lease(threads: usize) -> Result<Lease> {
             .build()
             .map_err(|e| Error::arg(format!("cannot start {threads} threads: {e}")))?,
     };
-    Ok(Lease {
-        pool: Some(pool),
-        threads,
-    })
+    Ok(Lease { pool: Some(pool) })
 }
 
 impl Lease {
@@ -85,7 +78,7 @@ impl Drop for Lease {
             idle()
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
-                .entry(self.threads)
+                .entry(p.current_num_threads())
                 .or_default()
                 .push(p);
         }
