@@ -105,7 +105,10 @@ impl BoxBlock {
 /// the gap between pixel centres its coordinates lie in) judged first, a triangle whose
 /// corners share a gap on an axis dropped and the positions read only for the lanes left, ran
 /// slower on the Dragon at 256²: the positions of the two or three lanes a block keeps missed
-/// the cache, and the keys cost a second pass over the vertices.
+/// the cache, and the keys cost a second pass over the vertices; meshlets (runs of the
+/// cluster order using at most 64 vertices, a meshlet's snapped positions gathered once into
+/// a table and each corner read from it by register permutes) sped up the box pass on the
+/// Dragon at 256² but not the view, and need the order and a second structure per mesh.
 #[inline(always)]
 pub(super) fn box_lanes(
     frame: &Frame,

@@ -120,8 +120,9 @@ fn setup_chunk_body<C: Corners, const GATHER: bool>(
             // The vertices of the block after next (their cache misses overlap this block's
             // work): corners 0 and 2 of each triangle, corner 1 sharing a line with one of them
             // often enough that its prefetch cost more than it hid. Dead ends: all three
-            // corners, slower on the Bunny and the Dragon alike; no prefetch, no faster where
-            // the corners fit the L2 cache (the Bunny's) and slower on the Dragon.
+            // corners, slower on the Bunny and the Dragon alike; one (corner 0 or 1), or two
+            // of every other triangle, within noise; no prefetch, no faster where the corners
+            // fit the L2 cache (the Bunny's) and slower on the Dragon.
             if let Some(next) = tris.get((bi + 2) * BOX_LANES..(bi + 3) * BOX_LANES) {
                 if live_block(bi + 2) {
                     for t in next {
@@ -228,7 +229,9 @@ fn setup_chunk_body<C: Corners, const GATHER: bool>(
 /// then runs once per [`BOX_LANES`] survivors rather than once per block with a survivor (on
 /// dense meshes most blocks have one or two). The setups and fragments are those of the
 /// blocks they come from, in another order, which the z-test does not see (see
-/// [`super::bin::Bins`]).
+/// [`super::bin::Bins`]). Dead end: a block's survivors compressed into the lanes at once
+/// (an AVX-512 compress per array) rather than one by one: no faster on the Dragon at 256² or
+/// the Bunny at 64².
 struct Survivors {
     /// Lanes `0..n` (in `some`, and in `small` where small); the other lanes hold earlier
     /// survivors or zeros, whose results are not used.
@@ -322,8 +325,10 @@ fn cover_block(
     (frags, tmp): (&mut FragOut, &mut Vec<Setup>),
 ) {
     let cover = block_cover(frame, bb);
-    // Dead end: prefetching the survivors' corner keys before the kernel (to hide their misses
-    // behind it) made every view slower, most survivors making no fragment.
+    // Dead ends: prefetching the survivors' corner keys before the kernel (to hide their misses
+    // behind it) made every view slower, most survivors making no fragment; prefetching those
+    // of the lanes the kernel finds emitting and emitting the block before meanwhile (a
+    // pipeline one kernel deep) was no faster.
     let keys = |l: usize, neg: bool| orient(corners[l].map(|k| vkey[k as usize]), neg);
     // Small and large triangles in separate loops, not a branch per triangle (a fifth of the
     // Dragon's survivors at 1024² are large, in no order).
