@@ -229,9 +229,10 @@ fn setup_chunk_body<C: Corners, const GATHER: bool>(
 /// then runs once per [`BOX_LANES`] survivors rather than once per block with a survivor (on
 /// dense meshes most blocks have one or two). The setups and fragments are those of the
 /// blocks they come from, in another order, which the z-test does not see (see
-/// [`super::bin::Bins`]). Dead end: a block's survivors compressed into the lanes at once
+/// [`super::bin::Bins`]). Dead ends: a block's survivors compressed into the lanes at once
 /// (an AVX-512 compress per array) rather than one by one: no faster on the Dragon at 256² or
-/// the Bunny at 64².
+/// the Bunny at 64²; compressed into arrays for the whole chunk, the kernel run over them
+/// after the box pass: slower.
 struct Survivors {
     /// Lanes `0..n` (in `some`, and in `small` where small); the other lanes hold earlier
     /// survivors or zeros, whose results are not used.
