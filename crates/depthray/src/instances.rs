@@ -403,7 +403,8 @@ mod tests {
             let want = if m < 0 {
                 (-1, -1)
             } else {
-                (map.locate(m as u32).1 as i32, map.locate(m as u32).0 as i32)
+                let (k, local) = map.locate(m as u32);
+                (local as i32, k as i32)
             };
             assert_eq!((local, k), want, "merged id {m}");
         }
