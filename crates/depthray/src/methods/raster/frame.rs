@@ -35,6 +35,9 @@ pub struct Frame {
     /// Sub-pixel bits: a pixel is `one = 2^sub_bits` fixed-point units.
     pub sub_bits: u32,
     pub one: i64,
+    /// `1 / one`, exact (a power of two), kept so that the setup pass multiplies by it
+    /// rather than dividing per triangle.
+    pub inv_one: f64,
     /// Integer pixel origin of the fixed-point frame: `(W/2, H/2)`.
     pub ox: i64,
     pub oy: i64,
@@ -107,6 +110,7 @@ impl Frame {
             cy: k.cy,
             sub_bits,
             one,
+            inv_one: 1.0 / one as f64,
             ox,
             oy,
             guard_px,

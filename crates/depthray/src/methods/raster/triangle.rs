@@ -98,14 +98,15 @@ pub(super) fn orient<T: Copy>(k: [T; 3], neg: bool) -> [T; 3] {
 }
 
 /// The depth plane of a setup through its snapped corners, in pixels from the first centre.
-/// (Dividing by `one`, a power of two, is the exact multiplication by its inverse.)
+/// (Dividing by `one`, a power of two, is the exact multiplication by its inverse,
+/// [`Frame::inv_one`].)
 ///
 /// Dead end: the planes of a whole block as lane arrays (keys gathered for all 16 lanes,
 /// vector divisions), for blocks of at least 4 survivors, was slower than this per survivor.
 #[inline(always)]
 pub fn set_plane(frame: &Frame, s: &mut Setup, k: [f64; 3]) {
     let (x, y) = (s.x, s.y);
-    let inv_one = 1.0 / frame.one as f64;
+    let inv_one = frame.inv_one;
     let (sx, sy) = (frame.sample_x(s.u0 as i64), frame.sample_y(s.v0 as i64));
     let dx = x.map(|c| (c as i64 - sx) as f64 * inv_one);
     let dy = y.map(|c| (c as i64 - sy) as f64 * inv_one);

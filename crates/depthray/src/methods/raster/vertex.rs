@@ -128,7 +128,9 @@ pub fn transform_views(
 
 crate::simd_dispatch! {
     /// [`transform_views`] on one chunk, compiled per SIMD level (the operations of
-    /// [`transform_chunk`]).
+    /// [`transform_chunk`]). Dead end: its full blocks apart from the tail, as in
+    /// [`transform_lanes`] (through a function returning a block's arrays, or a closure called
+    /// with a constant length), made the pass of several views slower, not faster.
     fn transform_views_chunk(
         frames: &[Frame],
         poses: &[Pose],
@@ -212,21 +214,24 @@ pub(super) fn transform_lanes<const PERSPECTIVE: bool>(
     out_key: &mut [f64],
 ) {
     pub(super) const L: usize = VERTEX_LANES;
-    let n = pos.len();
-    let mut i = 0;
-    while i < n {
-        let m = L.min(n - i);
-        let p = load_lanes(&pos[i..i + m]);
-        let (oxy, okey) = snap_lanes::<PERSPECTIVE>(frame, pose, &p);
-        if m == L {
-            // Constant lengths: vector stores, not `memcpy` calls.
-            out_xy[i..i + L].copy_from_slice(&oxy);
-            out_key[i..i + L].copy_from_slice(&okey);
-        } else {
-            out_xy[i..i + m].copy_from_slice(&oxy[..m]);
-            out_key[i..i + m].copy_from_slice(&okey[..m]);
-        }
-        i += m;
+    // Full blocks as fixed-size arrays, the tail apart: with one loop for both, LLVM merged
+    // the two copies of a block's keys into one `memcpy` call of variable length.
+    let full = pos.len() / L * L;
+    let blocks = (pos[..full].chunks_exact(L))
+        .zip(out_xy[..full].chunks_exact_mut(L))
+        .zip(out_key[..full].chunks_exact_mut(L));
+    for ((p, xy), key) in blocks {
+        let (oxy, okey) = snap_lanes::<PERSPECTIVE>(frame, pose, &load_lanes(p));
+        <&mut [u64; L]>::try_from(xy).unwrap().copy_from_slice(&oxy);
+        <&mut [f64; L]>::try_from(key)
+            .unwrap()
+            .copy_from_slice(&okey);
+    }
+    if full < pos.len() {
+        let m = pos.len() - full;
+        let (oxy, okey) = snap_lanes::<PERSPECTIVE>(frame, pose, &load_lanes(&pos[full..]));
+        out_xy[full..].copy_from_slice(&oxy[..m]);
+        out_key[full..].copy_from_slice(&okey[..m]);
     }
 }
 
