@@ -57,6 +57,11 @@
 //!   one: cheaper to make, but slower views;
 //! - a scratch pool shared by all scenes, so that a new scene's first view pays no page
 //!   faults: no gain, the allocator reuses the freed memory anyway.
+//! - in `render_many`, the views in a nearest-neighbour chain and every cluster that won no
+//!   pixel of the previous view deferred (two-phase occlusion culling, the order forced at the
+//!   Dragon's 256² views): a third of the clusters set up, four in ten of the deferred ones
+//!   tested drawn in their tiles, and the view half again slower, the 3D judge costing more a
+//!   cluster than its box pass and a cluster drawn in a tile more than one set up.
 //!
 //! Dead ends in making the order (one sentence each):
 //! - vertices ordered by their own Morton code, or triangles by their least corner in that
