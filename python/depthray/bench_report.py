@@ -521,6 +521,10 @@ def page(report: dict, plot_rel: Optional[str], json_rel: str,
           "- `benches/large_mesh.py`: a generated 10-million-triangle mesh, one 1024² view, "
           "build time and peak memory.",
           "- `benches/fit_auto.py RESULTS.json`: refits the cost model of `auto` to a bench run.",
+          "- `benches/culling_bound.py`: `raster` on only what each view's final image does not "
+          "prove hidden (clusters, winning triangles, what two-phase occlusion culling would "
+          "draw), each as a mesh of its own: the time occlusion culling could reach if it cost "
+          "nothing.",
           ""]
     return "\n".join(L)
 
