@@ -9,9 +9,9 @@ renders, the scene prepared before the clock starts), the time of `raster` rende
 
 - *full*: the whole mesh, in a scene made for the V views (as `render_views` makes it);
 - *visible C-clusters*: only the clusters (runs of C triangles in the Morton order of their
-  centroids) that the final depth image does not prove hidden. A cluster is hidden when its
-  screen box (its corners' projections) holds no pixel centre, or when every centre in it has
-  a final depth nearer than the cluster's nearest corner;
+  centroids) that the final depth image does not prove hidden. A cluster with every corner in
+  front of the camera is hidden when its screen box (its corners' projections) holds no pixel
+  centre, or when every centre in it has a final depth nearer than its nearest corner;
 - *winning triangles*: only the triangles that win a pixel of the final image;
 - *two-phase*: with the views in a nearest-neighbour chain of viewing directions, the clusters
   two-phase occlusion culling would draw: those of the groups (runs of `--group` triangles in
@@ -96,7 +96,9 @@ def unhidden(v, f, order, size, cam, depth):
     r0 = np.clip(np.ceil(w[corners].min(1) - 0.5), 0, h).astype(int)
     r1 = np.clip(np.floor(w[corners].max(1) - 0.5), -1, h - 1).astype(int)
     nearest = pc[corners, 2].min(1)
-    some = (c0 <= c1) & (r0 <= r1) & (pc[corners, 2].max(1) > 0)
+    # Projections say nothing of a cluster with a corner at or behind the eye: kept.
+    front = nearest > 0
+    some = (c0 <= c1) & (r0 <= r1) & front
     table = range_max_table(np.where(np.isfinite(depth), depth, np.inf).astype(np.float64))
     kr = np.floor(np.log2(np.maximum(r1 - r0 + 1, 1))).astype(int)
     kc = np.floor(np.log2(np.maximum(c1 - c0 + 1, 1))).astype(int)
@@ -109,7 +111,7 @@ def unhidden(v, f, order, size, cam, depth):
             c, d = c0[sel], c1[sel] - (1 << j) + 1
             top[sel] = np.maximum(np.maximum(t[a, c], t[b, c]), np.maximum(t[a, d], t[b, d]))
     keep = np.zeros(n, bool)
-    keep[padded.reshape(-1, size)[some & ~(top < nearest)].ravel()] = True
+    keep[padded.reshape(-1, size)[~front | (some & ~(top < nearest))].ravel()] = True
     return keep
 
 
@@ -148,8 +150,10 @@ def run_mesh(path, args):
     order = morton_order(v, f)
     position = np.empty(len(f), np.int64)
     position[order] = np.arange(len(f))
-    rows = {"full": []} | {f"visible {c}-clusters": [] for c in args.clusters}
-    rows |= {"winning triangles": [], f"two-phase ({args.clusters[0]}-clusters, {args.group}-groups)": []}
+    visible = {c: f"visible {c}-clusters" for c in args.clusters}
+    two_phase = f"two-phase ({args.clusters[0]}-clusters, {args.group}-groups)"
+    rows = {"full": []} | {name: [] for name in visible.values()}
+    rows |= {"winning triangles": [], two_phase: []}
     kept = {k: [] for k in rows}
     differ = {k: 0 for k in rows}
     previous = None
@@ -166,7 +170,7 @@ def run_mesh(path, args):
         rows["full"].append(t)
         kept["full"].append(1.0)
         for c in args.clusters:
-            subset(f"visible {c}-clusters", cam, unhidden(v, f, order, c, cam, image), image)
+            subset(visible[c], cam, unhidden(v, f, order, c, cam, image), image)
         winners = np.zeros(len(f), bool)
         winners[np.unique(ids[ids >= 0])] = True
         subset("winning triangles", cam, winners, image)
@@ -175,7 +179,7 @@ def run_mesh(path, args):
             first[order[previous[np.arange(len(f)) // args.group]]] = True
             z1 = np.asarray(depthray.Scene(submesh(v, f, first), "raster").render(cam, threads=1))
             drawn = first | unhidden(v, f, order, args.clusters[0], cam, z1)
-            subset(f"two-phase ({args.clusters[0]}-clusters, {args.group}-groups)", cam, drawn, image)
+            subset(two_phase, cam, drawn, image)
         previous = np.zeros(-(-len(f) // args.group), bool)
         previous[position[np.unique(ids[ids >= 0])] // args.group] = True
     return {
